@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(tunebench VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the experiments are the product, and they must be fast.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(TUNEBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(TUNEBENCH_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)           # header-only: Odeint
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings are part of the contract: -Wall -Wextra -Wpedantic clean.
+add_library(tunebench_warnings INTERFACE)
+target_compile_options(tunebench_warnings INTERFACE -Wall -Wextra -Wpedantic)
+
+# Version facts written into every result manifest.
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
+                OUTPUT_VARIABLE TUNEBENCH_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT TUNEBENCH_GIT_COMMIT)
+  set(TUNEBENCH_GIT_COMMIT "unknown")
+endif()
+
+add_subdirectory(lib)
+add_subdirectory(tuners)
+add_subdirectory(experiments)
+if(TUNEBENCH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(TUNEBENCH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

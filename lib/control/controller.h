@@ -1,0 +1,58 @@
+// The controller interface: one law, evaluated once per sample (digital mode) or inside the
+// integrator's right-hand side (continuous mode).
+//
+// A controller is a const description (Drake's separation): gains ρ and controller state (ARC's
+// adaptive gain α̂, ...) are passed in, so one object serves many experiments in parallel.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lib/core/types.h"
+#include "lib/model/constraint.h"
+
+namespace tunebench {
+
+// Everything a controller may read at one evaluation. References are valid for the call only.
+struct ControllerInput {
+  double t;                            // time [s]
+  const PositionVector& q;             // measured positions (n)
+  const PositionVector& qdot;          // measured velocities (n)
+  const ConstraintValues& constraint;  // f, A, c, b at (q, q̇, t)
+  const ConstraintVector& y;           // measured β1 = f + v          (h)
+  const ConstraintVector& ydot;        // measured β2 = A q̇ − c + v'   (h)
+  const ConstraintVector& r;           // reference channel r_k        (h)
+  const ConstraintVector& rdot;        // (r_k − r_{k−1}) / T          (h)
+  const GainVector& gains;             // ρ (num_gains())
+  const ControllerStateVector& state;  // controller state (num_states())
+};
+
+struct ControllerOutput {
+  InputVector tau;  // τ = μ1 + μ2 (m)
+  InputVector mu1;  // model-based part (m)
+  InputVector mu2;  // feedback part (m)
+  ConstraintVector w;  // the feedback signal in constraint space, u of the criterion (h)
+  ControllerStateVector state_derivative;  // d(state)/dt (num_states())
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+
+  virtual std::string name() const = 0;
+  // Names of the tunable gains ρ, in order ({"kp", "kd"} for the robust controller).
+  virtual std::vector<std::string> gain_names() const = 0;
+  int num_gains() const { return static_cast<int>(gain_names().size()); }
+  // Empty-message contract: returns false and sets *error naming the gain and the bound.
+  virtual bool ValidateGains(const GainVector& gains, std::string* error) const;
+
+  virtual int num_states() const { return 0; }
+  virtual ControllerStateVector InitialState() const { return ControllerStateVector(0); }
+
+  // Evaluates the law. Returns false and sets *error (with time and state) when the model
+  // breaks down (rank loss, Assumption 2); never throws on the hot path.
+  virtual bool Compute(const ControllerInput& input, ControllerOutput* output,
+                       std::string* error) const = 0;
+};
+
+}  // namespace tunebench

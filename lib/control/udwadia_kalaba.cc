@@ -1,0 +1,136 @@
+#include "lib/control/udwadia_kalaba.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <fmt/format.h>
+
+namespace tunebench {
+namespace {
+
+using PinvMatrix = BoundedMatrix<kMaxInputs, kMaxPositions>;
+
+PinvMatrix PseudoInverse(const InputMatrix& B) {
+  Eigen::CompleteOrthogonalDecomposition<InputMatrix> cod(B);
+  return cod.pseudoInverse();
+}
+
+std::string StateText(double t, const PositionVector& q, const PositionVector& qdot) {
+  Eigen::IOFormat fmt_row(Eigen::FullPrecision, Eigen::DontAlignCols, ", ", ", ", "", "", "[", "]");
+  std::ostringstream s;
+  s << "t = " << t << " s, q = " << q.transpose().format(fmt_row)
+    << ", qdot = " << qdot.transpose().format(fmt_row);
+  return s.str();
+}
+
+}  // namespace
+
+bool UdwadiaKalaba::Options::IsValid(std::string* error) const {
+  if (!(rank_tolerance > 0 && rank_tolerance < 1)) {
+    *error = fmt::format("rank_tolerance = {} is invalid: expected a number in (0, 1)",
+                         rank_tolerance);
+    return false;
+  }
+  if (!(assumption2_tolerance > 0 && assumption2_tolerance < 1)) {
+    *error = fmt::format("assumption2_tolerance = {} is invalid: expected a number in (0, 1)",
+                         assumption2_tolerance);
+    return false;
+  }
+  return true;
+}
+
+UdwadiaKalaba::UdwadiaKalaba(std::shared_ptr<const MechanicalSystem> system,
+                             const Options& options)
+    : system_(std::move(system)), options_(options) {
+  if (!system_) throw std::invalid_argument("UdwadiaKalaba: system is null");
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+  nominal_ = system_->nominal_parameters();
+  constant_actuation_ = system_->actuation_is_constant();
+  if (constant_actuation_) {
+    InputMatrix B;
+    system_->Actuation(0.0, PositionVector::Zero(system_->num_positions()), &B);
+    B_pinv_ = PseudoInverse(B);
+    const int n = system_->num_positions();
+    B_complement_ = MassMatrix::Identity(n, n) - B * B_pinv_;
+    assumption2_trivial_ = B_complement_.norm() <= 1e-14 * n;
+  }
+}
+
+bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVector& qdot,
+                            const ConstraintValues& cv, UdwadiaKalabaTerms* out,
+                            std::string* error) const {
+  system_->Dynamics(t, q, qdot, nominal_, &out->M, &out->Q);
+  const Eigen::LLT<MassMatrix> llt(out->M);
+  if (llt.info() != Eigen::Success) {
+    *error = "nominal mass matrix is not positive definite at " + StateText(t, q, qdot);
+    return false;
+  }
+  // X = M̄⁻¹ Aᵀ (n × h), G = A M̄⁻¹ Aᵀ (h × h, symmetric positive semi-definite).
+  const BoundedMatrix<kMaxPositions, kMaxConstraints> X = llt.solve(cv.A.transpose());
+  const BoundedMatrix<kMaxConstraints, kMaxConstraints> G = cv.A * X;
+  const int h = static_cast<int>(G.rows());
+
+  // (A M̄^{-1/2})⁺ needs full row rank: eigenvalues of G are the squared singular values.
+  BoundedMatrix<kMaxConstraints, kMaxConstraints> G_inv;
+  if (h == 1) {
+    const double g = G(0, 0);
+    if (!(g > 0) || !std::isfinite(g)) {
+      *error = "constraint Jacobian A has lost rank (A M̄⁻¹ Aᵀ = " + std::to_string(g) +
+               ") at " + StateText(t, q, qdot);
+      return false;
+    }
+    G_inv.resize(1, 1);
+    G_inv(0, 0) = 1.0 / g;
+  } else {
+    const Eigen::SelfAdjointEigenSolver<BoundedMatrix<kMaxConstraints, kMaxConstraints>> eig(G);
+    const auto& ev = eig.eigenvalues();  // ascending
+    const double tol = options_.rank_tolerance * options_.rank_tolerance;
+    if (eig.info() != Eigen::Success || !(ev[0] > tol * ev[h - 1])) {
+      *error = fmt::format(
+          "constraint Jacobian A has lost rank (singular values of A M̄^(-1/2): min² = {:.3g}, "
+          "max² = {:.3g}, ratio below rank_tolerance {:.3g}) at {}",
+          ev[0], ev[h - 1], options_.rank_tolerance, StateText(t, q, qdot));
+      return false;
+    }
+    G_inv = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  }
+
+  // Assumption 2: A M̄⁻¹ B B⁺ = A M̄⁻¹, i.e. Xᵀ (I − B B⁺) = 0.
+  PinvMatrix B_pinv_local;
+  const PinvMatrix* B_pinv = &B_pinv_;
+  if (!constant_actuation_) {
+    InputMatrix B;
+    system_->Actuation(t, q, &B);
+    B_pinv_local = PseudoInverse(B);
+    B_pinv = &B_pinv_local;
+    const int n = static_cast<int>(q.size());
+    const MassMatrix complement = MassMatrix::Identity(n, n) - B * B_pinv_local;
+    const double violation = (X.transpose() * complement).norm();
+    if (violation > options_.assumption2_tolerance * X.norm()) {
+      *error = fmt::format(
+          "Assumption 2 (A M̄⁻¹ B B⁺ = A M̄⁻¹) is violated: ‖A M̄⁻¹ (I − B B⁺)‖ = {:.3g} at {}",
+          violation, StateText(t, q, qdot));
+      return false;
+    }
+  } else if (!assumption2_trivial_) {
+    const double violation = (X.transpose() * B_complement_).norm();
+    if (violation > options_.assumption2_tolerance * X.norm()) {
+      *error = fmt::format(
+          "Assumption 2 (A M̄⁻¹ B B⁺ = A M̄⁻¹) is violated: ‖A M̄⁻¹ (I − B B⁺)‖ = {:.3g} at {}",
+          violation, StateText(t, q, qdot));
+      return false;
+    }
+  }
+
+  out->K.noalias() = (*B_pinv) * (cv.A.transpose() * G_inv);
+  const ConstraintVector rhs = cv.b - X.transpose() * out->Q;  // b − A M̄⁻¹ Q̄
+  out->mu1.noalias() = out->K * rhs;
+  return true;
+}
+
+}  // namespace tunebench

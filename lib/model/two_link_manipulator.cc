@@ -1,0 +1,60 @@
+#include "lib/model/two_link_manipulator.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace tunebench {
+
+bool TwoLinkManipulator::Options::IsValid(std::string* error) const {
+  auto positive = [&](const char* field, double v) {
+    if (std::isfinite(v) && v > 0) return true;
+    *error = fmt::format("two_link.{} = {} is invalid: expected a finite number > 0", field, v);
+    return false;
+  };
+  return positive("l1", l1) && positive("l2", l2) && positive("g", g) &&
+         positive("m1", m1_nominal) && positive("m2", m2_nominal);
+}
+
+TwoLinkManipulator::TwoLinkManipulator(const Options& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+ParameterVector TwoLinkManipulator::nominal_parameters() const {
+  ParameterVector p(2);
+  p << options_.m1_nominal, options_.m2_nominal;
+  return p;
+}
+
+void TwoLinkManipulator::Dynamics(double /*t*/, const PositionVector& q,
+                                  const PositionVector& qdot, const ParameterVector& p,
+                                  MassMatrix* M, PositionVector* Q) const {
+  const double l1 = options_.l1, l2 = options_.l2, g = options_.g;
+  const double m1 = p[0], m2 = p[1];
+  const double c2 = std::cos(q[1]), s2 = std::sin(q[1]);
+  const double c1 = std::cos(q[0]), c12 = std::cos(q[0] + q[1]);
+  const double w1 = qdot[0], w2 = qdot[1];
+
+  M->resize(2, 2);
+  const double m22 = l2 * l2 * m2;
+  const double m12 = m22 + l1 * l2 * m2 * c2;
+  (*M)(0, 0) = m22 + 2.0 * l1 * l2 * m2 * c2 + l1 * l1 * (m1 + m2);
+  (*M)(0, 1) = m12;
+  (*M)(1, 0) = m12;
+  (*M)(1, 1) = m22;
+
+  Q->resize(2);
+  const double h = m2 * l1 * l2 * s2;
+  const double gravity2 = m2 * l2 * g * c12;
+  (*Q)[0] = h * w2 * w2 + 2.0 * h * w1 * w2 - gravity2 - (m1 + m2) * l1 * g * c1;
+  (*Q)[1] = -h * w1 * w1 - gravity2;
+}
+
+void TwoLinkManipulator::Actuation(double /*t*/, const PositionVector& /*q*/,
+                                   InputMatrix* B) const {
+  *B = InputMatrix::Identity(2, 2);
+}
+
+}  // namespace tunebench

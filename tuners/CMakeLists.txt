@@ -1,0 +1,1 @@
+# tuners/: the Tuner interface and its implementations (next issue).
