@@ -4,10 +4,11 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <fmt/format.h>
+
+#include "lib/core/small_linear_algebra.h"
 
 namespace tunebench {
 namespace {
@@ -58,6 +59,7 @@ UdwadiaKalaba::UdwadiaKalaba(std::shared_ptr<const MechanicalSystem> system,
     const int n = system_->num_positions();
     B_complement_ = MassMatrix::Identity(n, n) - B * B_pinv_;
     assumption2_trivial_ = B_complement_.norm() <= 1e-14 * n;
+    actuation_is_identity_ = B.rows() == B.cols() && B == InputMatrix::Identity(n, n);
   }
 }
 
@@ -65,21 +67,24 @@ bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVec
                             const ConstraintValues& cv, UdwadiaKalabaTerms* out,
                             std::string* error) const {
   system_->Dynamics(t, q, qdot, nominal_, &out->M, &out->Q);
-  const Eigen::LLT<MassMatrix> llt(out->M);
-  if (llt.info() != Eigen::Success) {
+  MassMatrix M_inv;
+  if (!InvertSymmetricPositiveDefinite(out->M, &M_inv)) {
     *error = "nominal mass matrix is not positive definite at " + StateText(t, q, qdot);
     return false;
   }
   // X = M̄⁻¹ Aᵀ (n × h), G = A M̄⁻¹ Aᵀ (h × h, symmetric positive semi-definite).
-  const BoundedMatrix<kMaxPositions, kMaxConstraints> X = llt.solve(cv.A.transpose());
+  const BoundedMatrix<kMaxPositions, kMaxConstraints> X = M_inv * cv.A.transpose();
   const BoundedMatrix<kMaxConstraints, kMaxConstraints> G = cv.A * X;
   const int h = static_cast<int>(G.rows());
 
   // (A M̄^{-1/2})⁺ needs full row rank: eigenvalues of G are the squared singular values.
   BoundedMatrix<kMaxConstraints, kMaxConstraints> G_inv;
   if (h == 1) {
+    // One row: A M̄^{-1/2} loses rank when g = ‖A M̄^{-1/2}‖² is negligible against
+    // ‖A‖² λ_min(M̄⁻¹) ≥ ‖A‖² / trace(M̄).
     const double g = G(0, 0);
-    if (!(g > 0) || !std::isfinite(g)) {
+    const double scale = cv.A.squaredNorm() / out->M.trace();
+    if (!(g > options_.rank_tolerance * options_.rank_tolerance * scale) || !std::isfinite(g)) {
       *error = "constraint Jacobian A has lost rank (A M̄⁻¹ Aᵀ = " + std::to_string(g) +
                ") at " + StateText(t, q, qdot);
       return false;
@@ -127,7 +132,11 @@ bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVec
     }
   }
 
-  out->K.noalias() = (*B_pinv) * (cv.A.transpose() * G_inv);
+  if (actuation_is_identity_) {
+    out->K.noalias() = cv.A.transpose() * G_inv;
+  } else {
+    out->K.noalias() = (*B_pinv) * (cv.A.transpose() * G_inv);
+  }
   const ConstraintVector rhs = cv.b - X.transpose() * out->Q;  // b − A M̄⁻¹ Q̄
   out->mu1.noalias() = out->K * rhs;
   return true;

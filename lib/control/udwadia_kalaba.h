@@ -54,6 +54,7 @@ class UdwadiaKalaba {
   // For a constant B: B⁺ and whether I − B B⁺ vanishes (then Assumption 2 holds everywhere).
   bool constant_actuation_ = false;
   bool assumption2_trivial_ = false;
+  bool actuation_is_identity_ = false;  // B = I exactly: K = Aᵀ G⁻¹ (skips a product)
   BoundedMatrix<kMaxInputs, kMaxPositions> B_pinv_;
   MassMatrix B_complement_;  // I − B B⁺
 };

@@ -33,8 +33,11 @@ void TwoLinkManipulator::Dynamics(double /*t*/, const PositionVector& q,
                                   MassMatrix* M, PositionVector* Q) const {
   const double l1 = options_.l1, l2 = options_.l2, g = options_.g;
   const double m1 = p[0], m2 = p[1];
+  // Two sincos calls; cos(θ1+θ2) by the addition theorem (agrees with std::cos(θ1+θ2) to a few
+  // ulps, and costs no third transcendental on the hot path).
+  const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
   const double c2 = std::cos(q[1]), s2 = std::sin(q[1]);
-  const double c1 = std::cos(q[0]), c12 = std::cos(q[0] + q[1]);
+  const double c12 = c1 * c2 - s1 * s2;
   const double w1 = qdot[0], w2 = qdot[1];
 
   M->resize(2, 2);

@@ -6,8 +6,8 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
-#include <Eigen/Cholesky>
 #include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
 #include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 
 #include "lib/core/random.h"
+#include "lib/core/small_linear_algebra.h"
 
 namespace tunebench {
 
@@ -60,9 +61,58 @@ namespace {
 namespace odeint = boost::numeric::odeint;
 
 constexpr int kMaxOdeState = 2 * kMaxPositions + kMaxControllerStates;
-// [q (n), q̇ (n), controller state (nz), unused…]. A fixed array keeps odeint allocation-free.
-using OdeState = std::array<double, kMaxOdeState>;
+// [q (n), q̇ (n), controller state (nz), unused…]. A fixed array keeps odeint allocation-free;
+// its size is picked per run from a few instantiations (see Experiment::Run), because RK4's
+// vector operations run over the whole array and 16 entries for a 4-state plant triple their cost.
+template <int kSize>
+using OdeState = std::array<double, kSize>;
 constexpr int kMaxStepsPerSample = 100000;  // dopri5: more than this is "no progress"
+
+}  // namespace
+
+// p(t) of the uncertainty model at every time classic RK4 evaluates on the sample grid:
+// t_k, t_k + T/2 and t_k + T, computed exactly as odeint computes them (t + c·dt). p depends on
+// t alone, so the table is built once per Experiment and a lookup returns the very bits a direct
+// evaluation would; any other t (dopri5) misses and is evaluated directly.
+class TrueParameterTable {
+ public:
+  TrueParameterTable(const UncertaintyModel& model, const ParameterVector& nominal, int N,
+                     double T)
+      : np_(static_cast<int>(nominal.size())), two_over_T_(2.0 / T), times_(3 * N), values_(3 * N * np_) {
+    ParameterVector p;
+    for (int k = 0; k < N; ++k) {
+      const double t = k * T;
+      const double stage_times[3] = {t, t + 0.5 * T, t + 1.0 * T};
+      for (int s = 0; s < 3; ++s) {
+        times_[3 * k + s] = stage_times[s];
+        model.TrueParameters(stage_times[s], nominal, &p);
+        for (int i = 0; i < np_; ++i) values_[(3 * k + s) * np_ + i] = p[i];
+      }
+    }
+  }
+
+  // True and fills *p when t is a tabulated stage time.
+  bool Find(double t, ParameterVector* p) const {
+    const long j = static_cast<long>(t * two_over_T_ + 0.5);  // nearest half-sample, t >= 0
+    const long slots = static_cast<long>(times_.size());
+    auto hit = [&](long slot) {
+      if (slot < 0 || slot >= slots || times_[slot] != t) return false;
+      p->resize(np_);
+      for (int i = 0; i < np_; ++i) (*p)[i] = values_[slot * np_ + i];
+      return true;
+    };
+    if (j % 2 == 1) return hit(3 * (j / 2) + 1);
+    return hit(3 * (j / 2)) || hit(3 * (j / 2 - 1) + 2);
+  }
+
+ private:
+  int np_;
+  double two_over_T_;
+  std::vector<double> times_;
+  std::vector<double> values_;
+};
+
+namespace {
 
 // What one run needs inside the integrator's right-hand side. Lives on Run()'s stack.
 struct RunContext {
@@ -70,7 +120,9 @@ struct RunContext {
   const Controller* controller = nullptr;
   int n = 0, m = 0, h = 0, nz = 0;
   ParameterVector nominal;
+  const TrueParameterTable* parameter_table = nullptr;  // may be null
   bool constant_actuation = false;
+  bool identity_actuation = false;  // B = I exactly (the manipulator): B τ = τ
   InputMatrix B;
   // Held over the current sample interval.
   InputVector tau;                  // digital mode: the ZOH torque
@@ -81,7 +133,8 @@ struct RunContext {
   std::string error;
 };
 
-void UnpackState(const OdeState& x, int n, PositionVector* q, PositionVector* qdot) {
+template <class State>
+void UnpackState(const State& x, int n, PositionVector* q, PositionVector* qdot) {
   q->resize(n);
   qdot->resize(n);
   for (int i = 0; i < n; ++i) {
@@ -94,24 +147,29 @@ void UnpackState(const OdeState& x, int n, PositionVector* q, PositionVector* qd
 void TrueAcceleration(const RunContext& c, double t, const PositionVector& q,
                       const PositionVector& qdot, const InputVector& tau, PositionVector* qddot) {
   ParameterVector p;
-  c.scenario->uncertainty->TrueParameters(t, c.nominal, &p);
+  if (c.parameter_table == nullptr || !c.parameter_table->Find(t, &p)) {
+    c.scenario->uncertainty->TrueParameters(t, c.nominal, &p);
+  }
   MassMatrix M;
   PositionVector Q;
   c.scenario->system->Dynamics(t, q, qdot, p, &M, &Q);
-  if (c.constant_actuation) {
+  if (c.identity_actuation) {
+    Q += tau;
+  } else if (c.constant_actuation) {
     Q.noalias() += c.B * tau;
   } else {
     InputMatrix B;
     c.scenario->system->Actuation(t, q, &B);
     Q.noalias() += B * tau;
   }
-  *qddot = M.llt().solve(Q);
+  SolveSymmetricPositiveDefinite(M, Q, qddot);
 }
 
 // Digital mode: the plant under the held torque.
 struct DigitalRhs {
   const RunContext* c;
-  void operator()(const OdeState& x, OdeState& dxdt, double t) const {
+  template <class State>
+  void operator()(const State& x, State& dxdt, double t) const {
     PositionVector q, qdot, qddot;
     UnpackState(x, c->n, &q, &qdot);
     TrueAcceleration(*c, t, q, qdot, c->tau, &qddot);
@@ -126,7 +184,8 @@ struct DigitalRhs {
 // Continuous mode: the law evaluated at every stage (noise-free measurements).
 struct ContinuousRhs {
   RunContext* c;
-  void operator()(const OdeState& x, OdeState& dxdt, double t) const {
+  template <class State>
+  void operator()(const State& x, State& dxdt, double t) const {
     const int n = c->n;
     PositionVector q, qdot, qddot;
     UnpackState(x, n, &q, &qdot);
@@ -163,8 +222,8 @@ std::string VectorText(const PositionVector& v) {
 
 // Integrates x over [t0, t1] with dopri5, restarting the FSAL derivative (the ZOH input jumps
 // at every sample). `dt` carries the step size from one interval to the next.
-template <class Stepper, class Rhs>
-bool Dopri5Interval(Stepper& stepper, Rhs rhs, OdeState& x, double t0, double t1, double* dt,
+template <class Stepper, class Rhs, class State>
+bool Dopri5Interval(Stepper& stepper, Rhs rhs, State& x, double t0, double t1, double* dt,
                     std::string* error) {
   stepper.reset();
   double t = t0;
@@ -209,6 +268,11 @@ Experiment::Experiment(Scenario scenario, std::shared_ptr<const Controller> cont
         "period >= sample_time",
         scenario_.period, options_.sample_time));
   }
+  if (options_.integrator == IntegratorKind::kRk4) {
+    parameter_table_ = std::make_shared<const TrueParameterTable>(
+        *scenario_.uncertainty, scenario_.system->nominal_parameters(), num_samples_,
+        options_.sample_time);
+  }
 }
 
 Trace Experiment::Run(const ExperimentInput& input) const {
@@ -218,13 +282,7 @@ Trace Experiment::Run(const ExperimentInput& input) const {
 }
 
 void Experiment::Run(const ExperimentInput& input, Trace* trace) const {
-  const MechanicalSystem& system = *scenario_.system;
-  const Constraint& constraint = *scenario_.constraint;
-  const int n = system.num_positions(), m = system.num_inputs();
-  const int h = constraint.num_constraints(), nz = controller_->num_states();
-  const int N = num_samples_;
-  const double T = options_.sample_time;
-
+  const int N = num_samples_, h = num_constraints();
   std::string error;
   if (!controller_->ValidateGains(input.gains, &error)) throw std::invalid_argument(error);
   if (input.reference != nullptr &&
@@ -232,6 +290,28 @@ void Experiment::Run(const ExperimentInput& input, Trace* trace) const {
     throw std::invalid_argument(fmt::format("experiment reference is {} × {}: expected N × h = {} × {}",
                                             input.reference->rows(), input.reference->cols(), N, h));
   }
+  const int size = 2 * scenario_.system->num_positions() + controller_->num_states();
+  if (size <= 4) {
+    RunWithStateSize<4>(input, trace);
+  } else if (size <= 6) {
+    RunWithStateSize<6>(input, trace);
+  } else if (size <= 8) {
+    RunWithStateSize<8>(input, trace);
+  } else {
+    RunWithStateSize<kMaxOdeState>(input, trace);
+  }
+}
+
+template <int kSize>
+void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) const {
+  using State = OdeState<kSize>;
+  const MechanicalSystem& system = *scenario_.system;
+  const Constraint& constraint = *scenario_.constraint;
+  const int n = system.num_positions(), m = system.num_inputs();
+  const int h = constraint.num_constraints(), nz = controller_->num_states();
+  const int N = num_samples_;
+  const double T = options_.sample_time;
+  std::string error;
 
   trace->Resize(N, n, m, h);
   trace->sample_time = T;
@@ -244,11 +324,15 @@ void Experiment::Run(const ExperimentInput& input, Trace* trace) const {
   ctx.h = h;
   ctx.nz = nz;
   ctx.nominal = system.nominal_parameters();
+  ctx.parameter_table = parameter_table_.get();
   ctx.constant_actuation = system.actuation_is_constant();
-  if (ctx.constant_actuation) system.Actuation(0.0, scenario_.q0, &ctx.B);
+  if (ctx.constant_actuation) {
+    system.Actuation(0.0, scenario_.q0, &ctx.B);
+    ctx.identity_actuation = ctx.B.rows() == ctx.B.cols() && ctx.B == InputMatrix::Identity(n, n);
+  }
   ctx.gains = &input.gains;
 
-  OdeState x{};
+  State x{};
   for (int i = 0; i < n; ++i) {
     x[i] = scenario_.q0[i];
     x[n + i] = scenario_.qdot0[i];
@@ -259,9 +343,9 @@ void Experiment::Run(const ExperimentInput& input, Trace* trace) const {
   const NoiseOptions& noise = options_.noise;
   Random rng(StreamSeed(noise.seed, input.experiment_index));
 
-  odeint::runge_kutta4<OdeState> rk4;
+  odeint::runge_kutta4<State> rk4;
   auto dopri5 = odeint::make_controlled(options_.absolute_tolerance, options_.relative_tolerance,
-                                        odeint::runge_kutta_dopri5<OdeState>());
+                                        odeint::runge_kutta_dopri5<State>());
   double dopri5_dt = T;
 
   PositionVector q, qdot;

@@ -59,6 +59,8 @@ struct ExperimentInput {
   std::uint64_t experiment_index = 0;          // selects the noise stream
 };
 
+class TrueParameterTable;  // experiment.cc
+
 class Experiment {
  public:
   // Throws std::invalid_argument when the scenario, controller or options are invalid.
@@ -78,10 +80,15 @@ class Experiment {
   int num_constraints() const { return scenario_.constraint->num_constraints(); }
 
  private:
+  // The loop, for an integrator state of kSize doubles (instantiated in experiment.cc).
+  template <int kSize>
+  void RunWithStateSize(const ExperimentInput& input, Trace* trace) const;
+
   Scenario scenario_;
   std::shared_ptr<const Controller> controller_;
   SimulationOptions options_;
   int num_samples_ = 0;
+  std::shared_ptr<const TrueParameterTable> parameter_table_;  // RK4's stage times, or null
 };
 
 }  // namespace tunebench

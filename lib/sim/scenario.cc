@@ -73,9 +73,10 @@ Scenario PaperScenario() {
   s.system = std::make_shared<TwoLinkManipulator>();
   s.constraint = std::make_shared<LinkTwoHorizontalConstraint>();
   s.uncertainty = SinusoidalUncertainty::Paper();
-  s.q0 = PositionVector(2);
+  s.q0.resize(2);
   s.q0 << 0.15, -0.2;
-  s.qdot0 = PositionVector::Zero(2);
+  s.qdot0.resize(2);
+  s.qdot0 << 0.0, 0.0;
   s.period = 4.0 * std::numbers::pi;
   return s;
 }
