@@ -1,1 +1,9 @@
+# bench/: Google Benchmark suite for the experiment loop (the unit of cost of every tuner).
+#
+#   ./build/bench/tunebench_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+#   ./build/bench/tunebench_bench --benchmark_format=json > bench.json   # compare across commits
+find_package(benchmark REQUIRED)
 
+add_executable(tunebench_bench experiment_benchmark.cc)
+target_link_libraries(tunebench_bench PRIVATE tunebench_lib tunebench_warnings
+                      benchmark::benchmark benchmark::benchmark_main)
