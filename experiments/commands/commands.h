@@ -1,0 +1,17 @@
+// The subcommands of the `tunebench` program. Each Register* adds one subcommand to the app and
+// sets what it runs; experiments/main.cc calls them all.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace tunebench {
+
+// Exit codes shared by every command.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitRunFailed = 1;   // the work ran but an experiment did not complete
+inline constexpr int kExitBadInput = 2;    // bad flag, config or file: nothing was written
+
+// Sets *exit_code when the subcommand runs.
+void RegisterSimulateCommand(CLI::App& app, int* exit_code);
+
+}  // namespace tunebench

@@ -1,0 +1,154 @@
+// `tunebench simulate`: one closed-loop experiment from a configuration.
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "experiments/commands/commands.h"
+#include "experiments/config/config.h"
+#include "experiments/io/atomic_file.h"
+#include "experiments/io/manifest.h"
+#include "experiments/io/trace_csv.h"
+#include "lib/sim/cost.h"
+
+namespace tunebench {
+namespace {
+
+struct SimulateFlags {
+  std::string config_path;
+  std::optional<double> kp, kd;
+  std::string lambda;
+  std::string controller;
+  std::string out;
+  bool json = false;
+  bool print_config = false;
+};
+
+int RunSimulate(const SimulateFlags& flags) {
+  Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
+  if (flags.kp) config.controller.kp = *flags.kp;
+  if (flags.kd) config.controller.kd = *flags.kd;
+  if (!flags.controller.empty()) config.controller.kind = flags.controller;
+  if (!flags.lambda.empty()) {
+    if (flags.lambda == "calibrated") {
+      config.cost.lambda = LambdaSetting{true, 0.0};
+    } else {
+      std::size_t used = 0;
+      double value = 0;
+      try {
+        value = std::stod(flags.lambda, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != flags.lambda.size()) {
+        throw ConfigError(fmt::format(
+            "--lambda = \"{}\" is invalid: expected a number >= 0 or \"calibrated\"", flags.lambda));
+      }
+      config.cost.lambda = LambdaSetting{false, value};
+    }
+  }
+  Validate(config);
+  if (flags.print_config) {
+    std::cout << ToToml(config);
+    return kExitOk;
+  }
+
+  const Scenario scenario = BuildScenario(config);
+  const auto controller = BuildController(config, scenario);
+  const Experiment experiment(scenario, controller, BuildSimulationOptions(config));
+  const LambdaChoice lambda = ResolveLambda(config);
+
+  ExperimentInput input;
+  input.gains = BuildGains(config, *controller);
+  const auto start = std::chrono::steady_clock::now();
+  const Trace trace = experiment.Run(input);
+  const double wall_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const CostParts parts = ComputeCostParts(trace);
+  const double J = parts.Total(lambda.value);
+
+  nlohmann::json summary;
+  const bool ok = trace.status.ok();
+  summary["J"] = ok ? nlohmann::json(J) : nlohmann::json(nullptr);  // JSON has no +inf
+  summary["J_tracking"] = ok ? nlohmann::json(parts.tracking) : nlohmann::json(nullptr);
+  summary["J_effort"] = ok ? nlohmann::json(parts.effort) : nlohmann::json(nullptr);
+  summary["kp"] = config.controller.kp;
+  summary["kd"] = config.controller.kd;
+  summary["lambda"] = lambda.value;
+  summary["lambda_calibrated"] = lambda.calibrated;
+  summary["controller"] = controller->name();
+  summary["N"] = trace.num_samples;
+  summary["T"] = trace.sample_time;
+  summary["diverged"] = !ok;
+  summary["outcome"] = ToString(trace.status.outcome);
+  summary["end_time"] = trace.status.time;
+  summary["message"] = trace.status.message;
+  summary["wall_ms"] = wall_ms;
+
+  if (!flags.out.empty()) {
+    const std::filesystem::path csv = flags.out;
+    WriteFileAtomically(csv, [&](std::ostream& out) {
+      WriteTraceCsv(trace, scenario.system->position_names(), out);
+    });
+    nlohmann::json manifest = NewManifest("simulate");
+    manifest["config_toml"] = ToToml(config);
+    manifest["lambda_how"] = lambda.how;
+    manifest["result"] = summary;
+    manifest["finished"] = UtcNow();
+    std::filesystem::path meta = csv;
+    meta.replace_extension(".manifest.json");
+    WriteFileAtomically(meta, manifest.dump(2) + "\n");
+    summary["out"] = csv.string();
+    summary["manifest"] = meta.string();
+  }
+
+  if (flags.json) {
+    std::cout << summary.dump() << std::endl;
+  } else {
+    std::cout << fmt::format("tunebench simulate: {} controller on '{}' ({} samples, T = {} s)\n",
+                             controller->name(), scenario.name, trace.num_samples,
+                             trace.sample_time);
+    if (ok) {
+      std::cout << fmt::format("  J = {:.6g}  (tracking {:.6g} + λ {:.6g} × effort {:.6g})\n", J,
+                               parts.tracking, lambda.value, parts.effort);
+    } else {
+      std::cout << "  " << trace.status.message << "\n";
+    }
+    std::cout << fmt::format("  λ: {}\n  wall time {:.2f} ms\n", lambda.how, wall_ms);
+    if (!flags.out.empty()) {
+      std::cout << fmt::format("  trace written to {}\n", flags.out);
+    }
+  }
+  return ok ? kExitOk : kExitRunFailed;
+}
+
+}  // namespace
+
+void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
+  auto flags = std::make_shared<SimulateFlags>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Run one closed-loop experiment (one period) and report J; optionally write the trace.");
+  cmd->add_option("--config", flags->config_path,
+                  "TOML config file; keys not given keep the built-in defaults (the paper's "
+                  "scenario). See --print-config.")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--kp", flags->kp, "proportional gain kP > 0 (overrides controller.kp)");
+  cmd->add_option("--kd", flags->kd, "derivative gain kD > 0 (overrides controller.kd)");
+  cmd->add_option("--lambda", flags->lambda,
+                  "effort weight λ >= 0 of J, or \"calibrated\" (overrides cost.lambda)");
+  cmd->add_option("--controller", flags->controller,
+                  "controller: robust | nominal (overrides controller.kind)");
+  cmd->add_option("--out", flags->out,
+                  "write the per-sample trace to this CSV file, and a manifest (config, "
+                  "versions, result) beside it as <name>.manifest.json");
+  cmd->add_flag("--json", flags->json, "print one JSON object with the result on stdout");
+  cmd->add_flag("--print-config", flags->print_config,
+                "print the effective configuration as documented TOML and exit");
+  cmd->callback([flags, exit_code] { *exit_code = RunSimulate(*flags); });
+}
+
+}  // namespace tunebench

@@ -1,0 +1,175 @@
+// The configuration of an experiment, as read from and written to TOML.
+//
+// Plain data with in-class defaults equal to the paper's scenario (SPEC §4), and one visitor
+// (VisitConfig) that lists every key once: the reader, the writer and the documentation of the
+// default file (`tunebench simulate --print-config`) all walk it, so they cannot disagree.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "lib/control/controller.h"
+#include "lib/sim/experiment.h"
+#include "lib/sim/scenario.h"
+
+namespace tunebench {
+
+// Bad user input: the message names the key, the value and what was expected.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// cost.lambda: a number >= 0, or "calibrated".
+struct LambdaSetting {
+  bool calibrated = true;
+  double value = 0.0;  // used when !calibrated
+};
+
+struct Config {
+  struct Scenario {
+    std::string system = "two_link";
+    std::string constraint = "link2_horizontal";
+    std::vector<double> initial_q = {0.15, -0.2};
+    std::vector<double> initial_qdot = {0.0, 0.0};
+    double period = 4.0 * std::numbers::pi;
+    struct TwoLink {
+      double l1 = 1.0, l2 = 2.0, g = 9.8, m1 = 1.0, m2 = 0.5;
+    } two_link;
+    struct SwingingLink {
+      double amplitude = 0.5, frequency = 0.5;
+    } swinging_link;
+    struct Uncertainty {
+      std::string kind = "paper";
+      std::vector<double> sin_amplitude, cos_amplitude, frequency;  // kind = "sinusoid"
+      std::vector<double> offsets;                                  // kind = "constant"
+      std::vector<double> bounds;                                   // kind = "random"
+      std::uint64_t seed = 0;                                       // kind = "random"
+    } uncertainty;
+  } scenario;
+
+  struct Simulation {
+    double sample_time = 1e-3;
+    std::string mode = "digital";
+    std::string integrator = "rk4";
+    double absolute_tolerance = 1e-10;
+    double relative_tolerance = 1e-10;
+    double velocity_bound = 1e3;
+  } simulation;
+
+  struct Noise {
+    double sigma_y = 0.0;
+    double sigma_ydot = 0.0;
+    std::uint64_t seed = 0;
+  } noise;
+
+  struct Controller {
+    std::string kind = "robust";
+    double kp = 40.0;
+    double kd = 0.1;
+  } controller;
+
+  struct Cost {
+    LambdaSetting lambda;
+    double calibration_target = 2.52;  // the paper's J(ρ0) (SPEC §9)
+    std::vector<double> calibration_gains = {40.0, 0.1};
+  } cost;
+};
+
+// One entry per key: dotted key, pointer to the field, and its documentation.
+template <class Visitor>
+void VisitConfig(Visitor& v, Config& c) {
+  auto& s = c.scenario;
+  v.Section("scenario", "The plant, the task and one experiment's period (SPEC §1, §2, §4).");
+  v.Field("scenario.system", &s.system, "mechanical system: \"two_link\"");
+  v.Field("scenario.constraint", &s.constraint,
+          "servo constraint: \"link2_horizontal\" (θ1 + θ2 = 0) or \"swinging_link\" (h = 2)");
+  v.Field("scenario.initial_q", &s.initial_q, "q(0) [rad]");
+  v.Field("scenario.initial_qdot", &s.initial_qdot, "q̇(0) [rad/s]");
+  v.Field("scenario.period", &s.period, "Tp [s]: one experiment covers [0, Tp); default 4π");
+  v.Section("scenario.two_link", "Two-link manipulator (paper Table 1): nominal masses.");
+  v.Field("scenario.two_link.l1", &s.two_link.l1, "length of link 1 [m]");
+  v.Field("scenario.two_link.l2", &s.two_link.l2, "length of link 2 [m]");
+  v.Field("scenario.two_link.g", &s.two_link.g, "gravitational acceleration [m/s²]");
+  v.Field("scenario.two_link.m1", &s.two_link.m1, "nominal tip mass of link 1 [kg]");
+  v.Field("scenario.two_link.m2", &s.two_link.m2, "nominal tip mass of link 2 [kg]");
+  v.Section("scenario.swinging_link", "θ1 − amplitude·sin(frequency·t) = 0 and θ1 + θ2 = 0.");
+  v.Field("scenario.swinging_link.amplitude", &s.swinging_link.amplitude, "[rad]");
+  v.Field("scenario.swinging_link.frequency", &s.swinging_link.frequency, "[rad/s]");
+  v.Section("scenario.uncertainty", "True parameters p(t) against the nominal p̄ (SPEC §1).");
+  v.Field("scenario.uncertainty.kind", &s.uncertainty.kind,
+          "\"paper\" (Δm1 = 0.1 sin(t/2), Δm2 = 0.05 cos(t/2)), \"none\", \"sinusoid\", "
+          "\"constant\" or \"random\"");
+  v.Field("scenario.uncertainty.sin_amplitude", &s.uncertainty.sin_amplitude,
+          "sinusoid: Δp_i = sin_amplitude_i sin(frequency_i t) + cos_amplitude_i cos(frequency_i t)");
+  v.Field("scenario.uncertainty.cos_amplitude", &s.uncertainty.cos_amplitude, "sinusoid");
+  v.Field("scenario.uncertainty.frequency", &s.uncertainty.frequency, "sinusoid [rad/s]");
+  v.Field("scenario.uncertainty.offsets", &s.uncertainty.offsets, "constant: Δp_i");
+  v.Field("scenario.uncertainty.bounds", &s.uncertainty.bounds,
+          "random: Δp_i uniform in [−bounds_i, bounds_i], drawn once from seed");
+  v.Field("scenario.uncertainty.seed", &s.uncertainty.seed, "random: seed of the draw");
+
+  auto& sim = c.simulation;
+  v.Section("simulation", "How an experiment is simulated (SPEC §4).");
+  v.Field("simulation.sample_time", &sim.sample_time, "T [s]; N = floor(period / T)");
+  v.Field("simulation.mode", &sim.mode,
+          "\"digital\" (ZOH: τ_k held over [t_k, t_k+1)) or \"continuous\" (law inside the ODE)");
+  v.Field("simulation.integrator", &sim.integrator,
+          "\"rk4\" (one classic RK4 step per sample) or \"dopri5\" (adaptive, per sample)");
+  v.Field("simulation.absolute_tolerance", &sim.absolute_tolerance, "dopri5 only");
+  v.Field("simulation.relative_tolerance", &sim.relative_tolerance, "dopri5 only");
+  v.Field("simulation.velocity_bound", &sim.velocity_bound,
+          "|q̇_i| above this ends the run as diverged [rad/s]");
+
+  v.Section("noise", "Measurement noise on β1 and β2; experiment i draws stream (seed, i).");
+  v.Field("noise.sigma_y", &c.noise.sigma_y, "σ1: standard deviation on β1 [rad]");
+  v.Field("noise.sigma_ydot", &c.noise.sigma_ydot, "σ2: standard deviation on β2 [rad/s]");
+  v.Field("noise.seed", &c.noise.seed, "seed of all noise streams");
+
+  v.Section("controller", "The controller under test (SPEC §3).");
+  v.Field("controller.kind", &c.controller.kind,
+          "\"robust\" (τ = μ1 + K w, gains kp, kd) or \"nominal\" (τ = μ1)");
+  v.Field("controller.kp", &c.controller.kp, "kP > 0 (robust)");
+  v.Field("controller.kd", &c.controller.kd, "kD > 0 (robust)");
+
+  v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (SPEC §5).");
+  v.Field("cost.lambda", &c.cost.lambda,
+          "a number >= 0, or \"calibrated\": the λ with J(calibration_gains) = "
+          "calibration_target (J is affine in λ)");
+  v.Field("cost.calibration_target", &c.cost.calibration_target,
+          "J at calibration_gains that the calibrated λ reproduces (the paper's 2.52)");
+  v.Field("cost.calibration_gains", &c.cost.calibration_gains, "[kP, kD] of the calibration");
+}
+
+// Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown
+// keys, wrong types and invalid values throw ConfigError naming the key, value and expectation.
+Config ParseConfig(const std::string& toml_text, const std::string& source);
+Config LoadConfig(const std::string& path);
+// The whole configuration as TOML, every key with its documentation; ParseConfig reads it back
+// to the same Config (numbers are written in shortest round-trip form).
+std::string ToToml(const Config& config);
+
+// Validates every value of `config` (ranges, names, sizes); throws ConfigError.
+void Validate(const Config& config);
+
+// Builders: the config's pieces as library objects. Each validates what it reads.
+Scenario BuildScenario(const Config& config);
+SimulationOptions BuildSimulationOptions(const Config& config);
+std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario);
+GainVector BuildGains(const Config& config, const Controller& controller);
+
+// λ of the criterion: the configured number, or the calibrated value (one experiment at
+// cost.calibration_gains with the configured scenario and simulation, robust controller).
+struct LambdaChoice {
+  double value = 0.0;
+  bool calibrated = false;
+  double tracking = 0.0, effort = 0.0;  // parts of J at the calibration gains (when calibrated)
+  std::string how;                      // one sentence for reports
+};
+LambdaChoice ResolveLambda(const Config& config);
+
+}  // namespace tunebench

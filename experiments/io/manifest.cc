@@ -1,0 +1,63 @@
+#include "experiments/io/manifest.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <ctime>
+
+#include <Eigen/Core>
+#include <boost/version.hpp>
+#include <fmt/format.h>
+
+#ifndef TUNEBENCH_VERSION
+#define TUNEBENCH_VERSION "unknown"
+#endif
+#ifndef TUNEBENCH_GIT_COMMIT
+#define TUNEBENCH_GIT_COMMIT "unknown"
+#endif
+#ifndef TUNEBENCH_GIT_DIRTY
+#define TUNEBENCH_GIT_DIRTY "unknown"
+#endif
+#ifndef TUNEBENCH_BUILD_TYPE
+#define TUNEBENCH_BUILD_TYPE "unknown"
+#endif
+
+namespace tunebench {
+
+std::string UtcNow() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buffer;
+}
+
+nlohmann::json BuildInfo() {
+  nlohmann::json j;
+  j["tunebench_version"] = TUNEBENCH_VERSION;
+  j["git_commit"] = TUNEBENCH_GIT_COMMIT;
+  j["git_dirty"] = std::string(TUNEBENCH_GIT_DIRTY) == "1";
+  j["build_type"] = TUNEBENCH_BUILD_TYPE;
+  j["compiler"] = fmt::format("GCC {}", __VERSION__);
+  j["dependencies"] = {
+      {"eigen", fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
+      {"boost", fmt::format("{}.{}.{}", BOOST_VERSION / 100000, BOOST_VERSION / 100 % 1000,
+                            BOOST_VERSION % 100)},
+      {"fmt", fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100)},
+  };
+  return j;
+}
+
+nlohmann::json NewManifest(const std::string& command) {
+  nlohmann::json j;
+  j["command"] = command;
+  j["build"] = BuildInfo();
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  j["host"] = host;
+  j["started"] = UtcNow();
+  return j;
+}
+
+}  // namespace tunebench

@@ -1,0 +1,33 @@
+// tunebench: the command-line program.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "experiments/commands/commands.h"
+#include "experiments/config/config.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "tunebench — compare controller tuners on closed-loop experiments.\n"
+      "Reproduces 'Iterative feedback tuning for optimal repetitive constraint-following control "
+      "of uncertain mechanical systems using Udwadia-Kalaba theory' (see README.md)."};
+  app.require_subcommand(1);
+  int exit_code = tunebench::kExitOk;
+  tunebench::RegisterSimulateCommand(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : tunebench::kExitBadInput;
+  } catch (const tunebench::ConfigError& e) {
+    std::cerr << "tunebench: error: " << e.what() << "\n";
+    return tunebench::kExitBadInput;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "tunebench: error: " << e.what() << "\n";
+    return tunebench::kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "tunebench: error: " << e.what() << "\n";
+    return tunebench::kExitRunFailed;
+  }
+  return exit_code;
+}
