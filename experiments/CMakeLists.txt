@@ -4,15 +4,17 @@ add_library(tunebench_experiments
   io/atomic_file.cc
   io/manifest.cc
   io/trace_csv.cc
+  commands/reproduce.cc
   commands/simulate.cc
+  studies/landscape.cc
+  studies/reproduce.cc
+  tuner_registry.cc
 )
 target_include_directories(tunebench_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_experiments
   PUBLIC tunebench_lib tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json CLI11::CLI11
   PRIVATE tunebench_warnings)
-if(TARGET tunebench_tuners)
-  target_link_libraries(tunebench_experiments PUBLIC tunebench_tuners)
-endif()
+target_link_libraries(tunebench_experiments PUBLIC tunebench_tuners)
 
 # Build facts for result manifests.
 execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} status --porcelain --untracked-files=no

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
       "of uncertain mechanical systems using Udwadia-Kalaba theory' (see README.md)."};
   app.require_subcommand(1);
   int exit_code = tunebench::kExitOk;
+  tunebench::RegisterReproduceCommand(app, &exit_code);
   tunebench::RegisterSimulateCommand(app, &exit_code);
   try {
     app.parse(argc, argv);

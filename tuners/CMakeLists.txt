@@ -1,1 +1,9 @@
-# tuners/: the Tuner interface and its implementations (next issue).
+# tuners/: the Problem (the counted door to experiments), the Tuner interface, and the tuners.
+add_library(tunebench_tuners
+  problem.cc
+  tuner.cc
+  ift/ift_gradient.cc
+  ift/ift_tuner.cc
+)
+target_include_directories(tunebench_tuners PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tunebench_tuners PUBLIC tunebench_lib PRIVATE tunebench_warnings)

@@ -77,6 +77,23 @@ class TomlReader {
       WrongType(key, *node, "a string");
     }
   }
+  void Field(std::string_view key, bool* value, std::string_view) {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const auto* b = node->as_boolean();
+    if (b == nullptr) WrongType(key, *node, "true or false");
+    *value = b->get();
+  }
+  void Field(std::string_view key, int* value, std::string_view) {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const auto* i = node->as_integer();
+    if (i == nullptr) WrongType(key, *node, "an integer");
+    if (i->get() < -1000000000LL || i->get() > 1000000000LL) {
+      Fail(std::string(key), NodeRepr(*node), "an integer of magnitude <= 1e9");
+    }
+    *value = static_cast<int>(i->get());
+  }
   void Field(std::string_view key, std::uint64_t* value, std::string_view) {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
@@ -169,6 +186,12 @@ class TomlWriter {
   }
   void Field(std::string_view key, const std::string* v, std::string_view doc) {
     Line(key, Quote(*v), doc);
+  }
+  void Field(std::string_view key, const bool* v, std::string_view doc) {
+    Line(key, *v ? "true" : "false", doc);
+  }
+  void Field(std::string_view key, const int* v, std::string_view doc) {
+    Line(key, fmt::format("{}", *v), doc);
   }
   void Field(std::string_view key, const std::uint64_t* v, std::string_view doc) {
     Line(key, fmt::format("{}", *v), doc);
@@ -332,6 +355,33 @@ void Validate(const Config& c) {
   RequireOneOf("controller.kind", c.controller.kind, {"robust", "nominal"});
   RequirePositive("controller.kp", c.controller.kp);
   RequirePositive("controller.kd", c.controller.kd);
+
+  const auto& t = c.tuner;
+  RequireFiniteVector("tuner.initial_gains", t.initial_gains, 2);
+  if (t.max_iterations < 0) Fail("tuner.max_iterations", std::to_string(t.max_iterations), "an integer >= 0");
+  if (t.budget < 1) Fail("tuner.budget", std::to_string(t.budget), "an integer >= 1");
+  RequireNonNegative("tuner.step_tolerance", t.step_tolerance);
+  for (const auto& [key, box] : {std::pair{"tuner.box_kp", &t.box_kp}, std::pair{"tuner.box_kd", &t.box_kd}}) {
+    RequireFiniteVector(key, *box, 2);
+    if (!((*box)[0] > 0 && (*box)[0] < (*box)[1])) {
+      Fail(key, fmt::format("[{}]", fmt::join(*box, ", ")), "[lower, upper] with 0 < lower < upper");
+    }
+  }
+  const std::vector<double>* bounds[2] = {&t.box_kp, &t.box_kd};
+  for (int i = 0; i < 2; ++i) {
+    const double g = t.initial_gains[static_cast<std::size_t>(i)];
+    if (!(g >= (*bounds[i])[0] && g <= (*bounds[i])[1])) {
+      Fail("tuner.initial_gains", fmt::format("[{}]", fmt::join(t.initial_gains, ", ")),
+           fmt::format("gains inside tuner.box_kp / tuner.box_kd (entry {} is outside [{}, {}])", i,
+                       (*bounds[i])[0], (*bounds[i])[1]));
+    }
+  }
+  RequirePositive("tuner.ift.step_a", t.ift.step_a);
+  if (t.ift.step_p < 0 || t.ift.step_p > 2) Fail("tuner.ift.step_p", std::to_string(t.ift.step_p), "0, 1 or 2");
+  RequireNonNegative("tuner.ift.regularization", t.ift.regularization);
+  RequirePositive("tuner.ift.injection_scale", t.ift.injection_scale);
+  RequireOneOf("tuner.ift.gradient", t.ift.gradient, {"corrected", "paper"});
+  RequireOneOf("tuner.ift.third_experiment", t.ift.third_experiment, {"auto", "always", "never"});
 
   if (!c.cost.lambda.calibrated) RequireNonNegative("cost.lambda", c.cost.lambda.value);
   RequirePositive("cost.calibration_target", c.cost.calibration_target);

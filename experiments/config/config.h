@@ -31,6 +31,28 @@ struct LambdaSetting {
 };
 
 struct Config {
+  struct Tuner {
+    std::string kind = "ift";
+    std::vector<double> initial_gains = {40.0, 0.1};  // ρ0 (SPEC §9)
+    int max_iterations = 8;
+    int budget = 1000;
+    double step_tolerance = 0.0;
+    std::uint64_t seed = 0;
+    std::vector<double> box_kp = {1.0, 1000.0};
+    std::vector<double> box_kd = {0.01, 100.0};
+    struct Ift {
+      // 10^-0.5: the best of `tunebench reproduce --calibrate`'s scan against the paper's
+      // reported iteration-8 point (see the reproduction REPORT.md).
+      double step_a = 0.31622776601683794;
+      int step_p = 2;
+      bool gauss_newton = true;
+      double regularization = 0.0;
+      double injection_scale = 1.0;
+      std::string gradient = "corrected";
+      std::string third_experiment = "auto";
+    } ift;
+  } tuner;
+
   struct Scenario {
     std::string system = "two_link";
     std::string constraint = "link2_horizontal";
@@ -143,6 +165,29 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("cost.calibration_target", &c.cost.calibration_target,
           "J at calibration_gains that the calibrated λ reproduces (the paper's 2.52)");
   v.Field("cost.calibration_gains", &c.cost.calibration_gains, "[kP, kD] of the calibration");
+
+  auto& t = c.tuner;
+  v.Section("tuner", "The tuner and what it may spend (SPEC §6–7).");
+  v.Field("tuner.kind", &t.kind, "tuner name from the registry: `tunebench tuners` lists them");
+  v.Field("tuner.initial_gains", &t.initial_gains, "ρ0 = [kP, kD]");
+  v.Field("tuner.max_iterations", &t.max_iterations, "iterations (gain updates), >= 0");
+  v.Field("tuner.budget", &t.budget, "experiments the tuner may run, >= 1");
+  v.Field("tuner.step_tolerance", &t.step_tolerance,
+          "stop when ‖Δρ‖ <= tol (‖ρ‖ + tol); 0 disables");
+  v.Field("tuner.seed", &t.seed, "seed of stochastic tuners");
+  v.Field("tuner.box_kp", &t.box_kp, "[lower, upper] of kP");
+  v.Field("tuner.box_kd", &t.box_kd, "[lower, upper] of kD");
+  v.Section("tuner.ift", "IFT Gauss–Newton: ρ ← Π(ρ − γ_k R⁻¹ est∇J), γ_k = step_a / k^step_p.");
+  v.Field("tuner.ift.step_a", &t.ift.step_a, "a > 0");
+  v.Field("tuner.ift.step_p", &t.ift.step_p, "p ∈ {0, 1, 2}; 2 is the paper's");
+  v.Field("tuner.ift.gauss_newton", &t.ift.gauss_newton, "true: R from (44); false: R = I");
+  v.Field("tuner.ift.regularization", &t.ift.regularization, "δ >= 0: use R + δI");
+  v.Field("tuner.ift.injection_scale", &t.ift.injection_scale,
+          "s > 0: experiment 2 injects r = −s·y¹ (1 is the paper's)");
+  v.Field("tuner.ift.gradient", &t.ift.gradient,
+          "\"corrected\" (SPEC §6) or \"paper\" (the printed (40)–(41), for ablation)");
+  v.Field("tuner.ift.third_experiment", &t.ift.third_experiment,
+          "\"auto\" (exactly when noisy), \"always\" or \"never\" (biased under noise)");
 }
 
 // Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown

@@ -5,6 +5,8 @@
 // and its least-squares form: e_k = ỹ_k/√N, e_{N+k} = √λ w_k/√N, so J = ½ Σ e².
 #pragma once
 
+#include <limits>
+
 #include <Eigen/Core>
 
 #include "lib/sim/trace.h"
@@ -15,7 +17,11 @@ namespace tunebench {
 struct CostParts {
   double tracking = 0.0;  // 1/(2N) Σ ‖ỹ_k‖²
   double effort = 0.0;    // 1/(2N) Σ ‖w_k‖²
-  double Total(double lambda) const { return tracking + lambda * effort; }
+  // +∞ for a failed run whatever λ is (0 · ∞ would be NaN).
+  double Total(double lambda) const {
+    return tracking == std::numeric_limits<double>::infinity() ? tracking
+                                                               : tracking + lambda * effort;
+  }
 };
 
 // +∞ in both parts for a run that did not complete.

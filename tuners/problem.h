@@ -1,0 +1,113 @@
+// The tuning problem: the only door through which a tuner gets data.
+//
+// A tuner may run an experiment at gains ρ (optionally with a reference sequence injected) and
+// read its trace, compute J and its residuals from a trace, and read the gain box. The Problem
+// counts every experiment, refuses the first one over budget, remembers the best ρ and J seen,
+// and reports every experiment to its observers. Tuners get a Problem&, never the Experiment, so
+// counting cannot be bypassed.
+#pragma once
+
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lib/sim/cost.h"
+#include "lib/sim/experiment.h"
+#include "lib/sim/trace.h"
+
+namespace tunebench {
+
+// The box the gains live in (SPEC §6: kP ∈ [1, 1000], kD ∈ [0.01, 100] by default).
+struct GainBox {
+  GainVector lower, upper;
+  static GainBox PaperDefault();
+  int size() const { return static_cast<int>(lower.size()); }
+  GainVector Project(const GainVector& rho) const { return rho.cwiseMax(lower).cwiseMin(upper); }
+  bool Contains(const GainVector& rho) const;
+  bool IsValid(std::string* error) const;
+};
+
+// What produces a trace from ρ: the simulated closed loop, or a test stand-in.
+class ExperimentRunner {
+ public:
+  virtual ~ExperimentRunner() = default;
+  virtual int num_samples() const = 0;  // N
+  virtual int num_outputs() const = 0;  // h: columns of y and w
+  virtual double sample_time() const = 0;
+  // Must not throw for valid inputs; failures go in trace->status.
+  virtual void Run(const ExperimentInput& input, Trace* trace) const = 0;
+};
+
+// The simulated closed loop of lib/.
+std::shared_ptr<const ExperimentRunner> MakeSimulatedRunner(std::shared_ptr<const Experiment> e);
+
+// One experiment as observers see it.
+struct ExperimentRecord {
+  int index = 0;                 // 0-based count of experiments in this problem
+  GainVector rho;
+  bool injected = false;         // a reference was injected (J is then not J(ρ))
+  bool ok = true;                // completed
+  double J = 0.0;                // +∞ when not completed
+  CostParts parts;
+  double best_J = 0.0;           // best J(ρ) of un-injected experiments so far
+  std::string message;           // status message when not completed
+};
+
+class ExperimentObserver {
+ public:
+  virtual ~ExperimentObserver() = default;
+  virtual void OnExperiment(const ExperimentRecord& record) = 0;
+};
+
+class Problem {
+ public:
+  // `budget` is the number of experiments allowed (>= 1).
+  Problem(std::shared_ptr<const ExperimentRunner> runner, double lambda, GainBox box, int budget);
+
+  // Runs one experiment at ρ (which must lie in the box) with r = 0 or the given N × h reference.
+  // Returns false without running when the budget is spent; otherwise fills *trace (which may
+  // report a failed run: J is then +∞).
+  bool Run(const GainVector& rho, Trace* trace, const Eigen::MatrixXd* reference = nullptr);
+
+  // J and residuals of a trace (SPEC §5) with this problem's λ.
+  double Cost(const Trace& trace) const { return ComputeCost(trace, lambda_); }
+  CostParts Parts(const Trace& trace) const { return ComputeCostParts(trace); }
+  void Residuals(const Trace& trace, Eigen::VectorXd* e) const {
+    ComputeResiduals(trace, lambda_, e);
+  }
+
+  const GainBox& box() const { return box_; }
+  double lambda() const { return lambda_; }
+  int num_samples() const { return runner_->num_samples(); }
+  int num_outputs() const { return runner_->num_outputs(); }
+  double sample_time() const { return runner_->sample_time(); }
+  bool noisy() const { return noisy_; }
+  void set_noisy(bool noisy) { noisy_ = noisy; }
+
+  int budget() const { return budget_; }
+  int experiments_used() const { return used_; }
+  int experiments_left() const { return budget_ - used_; }
+  // Lowers (never raises) the budget; tuners' options may ask for less than the problem allows.
+  void LimitBudget(int budget);
+
+  const GainVector& best_rho() const { return best_rho_; }
+  double best_J() const { return best_J_; }
+
+  void AddObserver(ExperimentObserver* observer) { observers_.push_back(observer); }  // not owned
+
+ private:
+  std::shared_ptr<const ExperimentRunner> runner_;
+  double lambda_;
+  GainBox box_;
+  int budget_;
+  int used_ = 0;
+  bool noisy_ = false;
+  GainVector best_rho_;
+  double best_J_ = std::numeric_limits<double>::infinity();
+  std::vector<ExperimentObserver*> observers_;
+};
+
+}  // namespace tunebench
