@@ -67,6 +67,7 @@ bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVec
                             const ConstraintValues& cv, UdwadiaKalabaTerms* out,
                             std::string* error) const {
   system_->Dynamics(t, q, qdot, nominal_, &out->M, &out->Q);
+  if (cv.A.rows() == 1 && actuation_is_identity_) return ComputeOneConstraint(t, q, qdot, cv, out, error);
   MassMatrix M_inv;
   if (!InvertSymmetricPositiveDefinite(out->M, &M_inv)) {
     *error = "nominal mass matrix is not positive definite at " + StateText(t, q, qdot);
@@ -139,6 +140,53 @@ bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVec
   }
   const ConstraintVector rhs = cv.b - X.transpose() * out->Q;  // b − A M̄⁻¹ Q̄
   out->mu1.noalias() = out->K * rhs;
+  return true;
+}
+
+// The general path above for h = 1 and B = I (the paper's scenario), written out with scalar loops
+// over n: there every "matrix" but M̄⁻¹ is a vector or a number, and the dynamic-size Eigen
+// products (each with its runtime size dispatch and SIMD prologue) cost more than the arithmetic.
+// The loops sum in the order Eigen's coefficient-based products use for n ≤ 3, so the results
+// agree with the general path to the last bit there (up to the sign of a zero) and to rounding
+// beyond.
+bool UdwadiaKalaba::ComputeOneConstraint(double t, const PositionVector& q,
+                                         const PositionVector& qdot, const ConstraintValues& cv,
+                                         UdwadiaKalabaTerms* out, std::string* error) const {
+  const int n = static_cast<int>(q.size());
+  MassMatrix M_inv;
+  if (!InvertSymmetricPositiveDefinite(out->M, &M_inv)) {
+    *error = "nominal mass matrix is not positive definite at " + StateText(t, q, qdot);
+    return false;
+  }
+  // X = M̄⁻¹ aᵀ (n) and g = a M̄⁻¹ aᵀ for the single row a = A.
+  PositionVector X(n);
+  double g = 0.0, a_squared = 0.0, trace = 0.0;
+  for (int i = 0; i < n; ++i) {
+    double sum = 0.0;
+    for (int j = 0; j < n; ++j) sum += M_inv(i, j) * cv.A(0, j);
+    X[i] = sum;
+    g += cv.A(0, i) * sum;
+    a_squared += cv.A(0, i) * cv.A(0, i);
+    trace += out->M(i, i);
+  }
+  // Rank check as in the general path: g negligible against ‖a‖² / trace(M̄).
+  const double scale = a_squared / trace;
+  if (!(g > options_.rank_tolerance * options_.rank_tolerance * scale) || !std::isfinite(g)) {
+    *error = "constraint Jacobian A has lost rank (A M̄⁻¹ Aᵀ = " + std::to_string(g) + ") at " +
+             StateText(t, q, qdot);
+    return false;
+  }
+  // With B = I Assumption 2 holds trivially; K = aᵀ g⁻¹ and μ1 = K (b − X·Q̄).
+  const double g_inv = 1.0 / g;
+  double XQ = 0.0;
+  for (int j = 0; j < n; ++j) XQ += X[j] * out->Q[j];
+  const double rhs = cv.b[0] - XQ;
+  out->K.resize(n, 1);
+  out->mu1.resize(n);
+  for (int i = 0; i < n; ++i) {
+    out->K(i, 0) = cv.A(0, i) * g_inv;
+    out->mu1[i] = out->K(i, 0) * rhs;
+  }
   return true;
 }
 

@@ -48,6 +48,11 @@ class UdwadiaKalaba {
   const MechanicalSystem& system() const { return *system_; }
 
  private:
+  // Compute() for h = 1 and B = I after M̄, Q̄ are filled: the same law with scalar loops.
+  bool ComputeOneConstraint(double t, const PositionVector& q, const PositionVector& qdot,
+                            const ConstraintValues& cv, UdwadiaKalabaTerms* out,
+                            std::string* error) const;
+
   std::shared_ptr<const MechanicalSystem> system_;
   Options options_;
   ParameterVector nominal_;

@@ -57,4 +57,28 @@ inline void SolveSymmetricPositiveDefinite(const MassMatrix& M, const PositionVe
   }
 }
 
+// x = M⁻¹ (v + u) for a symmetric positive definite M: the acceleration of an identity-actuated
+// system, v = Q and u = τ. The sum is formed entry by entry inside the closed forms instead of by
+// an Eigen expression first: that expression reads v as one SIMD packet right after the system
+// wrote it as two scalars, a store-forwarding stall that cost more than the solve itself.
+// Rounding is that of `v + u` followed by the solve above.
+inline void SolveSymmetricPositiveDefiniteSum(const MassMatrix& M, const PositionVector& v,
+                                              const PositionVector& u, PositionVector* x) {
+  const Eigen::Index n = M.rows();
+  if (n == 1) {
+    x->resize(1);
+    (*x)[0] = (v[0] + u[0]) / M(0, 0);
+  } else if (n == 2) {
+    const double a = M(0, 0), b = M(0, 1), d = M(1, 1);
+    const double s = 1.0 / (a * d - b * b);
+    const double v0 = v[0] + u[0], v1 = v[1] + u[1];
+    x->resize(2);
+    (*x)[0] = (d * v0 - b * v1) * s;
+    (*x)[1] = (a * v1 - b * v0) * s;
+  } else {
+    const PositionVector sum = v + u;
+    *x = M.llt().solve(sum);
+  }
+}
+
 }  // namespace tunebench

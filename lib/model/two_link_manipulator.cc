@@ -1,6 +1,8 @@
 #include "lib/model/two_link_manipulator.h"
 
 #include <cmath>
+#include <bit>
+#include <cstdint>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -33,10 +35,26 @@ void TwoLinkManipulator::Dynamics(double /*t*/, const PositionVector& q,
                                   MassMatrix* M, PositionVector* Q) const {
   const double l1 = options_.l1, l2 = options_.l2, g = options_.g;
   const double m1 = p[0], m2 = p[1];
-  // Two sincos calls; cos(θ1+θ2) by the addition theorem (agrees with std::cos(θ1+θ2) to a few
-  // ulps, and costs no third transcendental on the hot path).
-  const double c1 = std::cos(q[0]), s1 = std::sin(q[0]);
-  const double c2 = std::cos(q[1]), s2 = std::sin(q[1]);
+  // The trigonometry is most of the cost of this function (two sincos calls). In a digital
+  // experiment the controller's nominal model and RK4's first stage evaluate M and Q at the very
+  // same q (with different masses), so the last evaluation is remembered and reused when q
+  // matches bit for bit: the values are exactly those a recomputation would give. The memo is
+  // per thread because a system is a const description shared by concurrent experiments.
+  struct TrigMemo {
+    std::uint64_t q0_bits = 0, q1_bits = 0;  // the q of the remembered evaluation
+    bool valid = false;
+    double c1 = 0, s1 = 0, c2 = 0, s2 = 0;
+  };
+  thread_local TrigMemo memo;
+  const std::uint64_t q0_bits = std::bit_cast<std::uint64_t>(q[0]);
+  const std::uint64_t q1_bits = std::bit_cast<std::uint64_t>(q[1]);
+  if (!memo.valid || q0_bits != memo.q0_bits || q1_bits != memo.q1_bits) {
+    memo = {q0_bits, q1_bits, true, std::cos(q[0]), std::sin(q[0]), std::cos(q[1]),
+            std::sin(q[1])};
+  }
+  const double c1 = memo.c1, s1 = memo.s1, c2 = memo.c2, s2 = memo.s2;
+  // cos(θ1+θ2) by the addition theorem (agrees with std::cos(θ1+θ2) to a few ulps, and costs no
+  // third transcendental on the hot path).
   const double c12 = c1 * c2 - s1 * s2;
   const double w1 = qdot[0], w2 = qdot[1];
 

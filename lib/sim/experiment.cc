@@ -154,8 +154,10 @@ void TrueAcceleration(const RunContext& c, double t, const PositionVector& q,
   PositionVector Q;
   c.scenario->system->Dynamics(t, q, qdot, p, &M, &Q);
   if (c.identity_actuation) {
-    Q += tau;
-  } else if (c.constant_actuation) {
+    SolveSymmetricPositiveDefiniteSum(M, Q, tau, qddot);  // q̈ = M⁻¹ (Q + τ)
+    return;
+  }
+  if (c.constant_actuation) {
     Q.noalias() += c.B * tau;
   } else {
     InputMatrix B;
@@ -170,14 +172,17 @@ struct DigitalRhs {
   const RunContext* c;
   template <class State>
   void operator()(const State& x, State& dxdt, double t) const {
+    const int n = c->n;
     PositionVector q, qdot, qddot;
-    UnpackState(x, c->n, &q, &qdot);
+    UnpackState(x, n, &q, &qdot);
     TrueAcceleration(*c, t, q, qdot, c->tau, &qddot);
-    dxdt.fill(0.0);
-    for (int i = 0; i < c->n; ++i) {
-      dxdt[i] = qdot[i];
-      dxdt[c->n + i] = qddot[i];
+    // Element by element (not fill + copy): the array is 4 doubles for the manipulator, and
+    // each entry is written exactly once.
+    for (int i = 0; i < n; ++i) {
+      dxdt[i] = x[n + i];
+      dxdt[n + i] = qddot[i];
     }
+    for (std::size_t i = 2 * static_cast<std::size_t>(n); i < dxdt.size(); ++i) dxdt[i] = 0.0;
   }
 };
 
@@ -362,6 +367,9 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
                                  what, VectorText(status.q), VectorText(status.qdot));
   };
 
+  ctx.r = ConstraintVector::Zero(h);
+  ctx.rdot = ConstraintVector::Zero(h);
+
   int k = 0;
   for (; k < N; ++k) {
     const double t = k * T;
@@ -377,15 +385,14 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
       for (int i = 0; i < h; ++i) y[i] += noise.sigma_y * rng.Gaussian();
       for (int i = 0; i < h; ++i) ydot[i] += noise.sigma_ydot * rng.Gaussian();
     }
-    // Reference and its backward difference, r_{−1} = r_0.
+    // Reference and its backward difference, r_{−1} = r_0. Without a reference r = ṙ = 0 for
+    // the whole run, set once before the loop (a division per sample saved).
     if (input.reference != nullptr) {
       ctx.r = input.reference->row(k).transpose();
-    } else {
-      ctx.r = ConstraintVector::Zero(h);
+      if (k == 0) r_prev = ctx.r;
+      ctx.rdot = (ctx.r - r_prev) / T;
+      r_prev = ctx.r;
     }
-    if (k == 0) r_prev = ctx.r;
-    ctx.rdot = (ctx.r - r_prev) / T;
-    r_prev = ctx.r;
 
     const ControllerInput in{t, q, qdot, cv, y, ydot, ctx.r, ctx.rdot, input.gains, z};
     if (!controller_->Compute(in, &out, &error)) {
