@@ -21,6 +21,7 @@ def save(fig, path):
     fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
     os.close(fd)
     fig.savefig(tmp, dpi=130, bbox_inches="tight")
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
     plt.close(fig)
 
