@@ -43,4 +43,7 @@ endif()
 if(TUNEBENCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # The program end to end: help, outputs, and bad input that writes nothing.
+  add_test(NAME cli_end_to_end
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/cli_test.sh $<TARGET_FILE:tunebench>)
 endif()

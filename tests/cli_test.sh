@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# End-to-end checks of the `tunebench` program: help, simulate's outputs, and that bad input
+# gives an error naming the key, the value and the expectation — and writes nothing.
+set -u
+BIN="$1"
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+pass=0
+fail=0
+check() {  # check NAME CONDITION...
+  local name="$1"; shift
+  if "$@"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAILED: $name"; fi
+}
+
+"$BIN" --help > "$WORK/help.txt" 2>&1
+check "help lists simulate" grep -q simulate "$WORK/help.txt"
+check "help lists reproduce" grep -q reproduce "$WORK/help.txt"
+"$BIN" simulate --help > "$WORK/shelp.txt" 2>&1
+for flag in --kp --kd --lambda --controller --out --json --config; do
+  check "simulate --help explains $flag" grep -q -- "$flag" "$WORK/shelp.txt"
+done
+
+"$BIN" simulate --json --kp 40 --kd 0.1 --out "$WORK/ok/trace.csv" > "$WORK/out.json"
+check "simulate exits 0" test $? -eq 0
+for key in '"J"' '"kp"' '"kd"' '"lambda"' '"N":12566' '"diverged":false'; do
+  check "json has $key" grep -q "$key" "$WORK/out.json"
+done
+check "csv header" grep -q '^k,t,theta1,theta2,dtheta1,dtheta2,tau1,tau2,y,dy,r,w' "$WORK/ok/trace.csv"
+check "csv has N rows" test "$(wc -l < "$WORK/ok/trace.csv")" -eq 12567
+check "manifest written" test -f "$WORK/ok/trace.manifest.json"
+check "no temporary files left" test -z "$(ls "$WORK/ok" | grep tmp)"
+
+bad() {  # bad NAME TOML EXPECTED_SUBSTRING
+  printf '%b' "$2" > "$WORK/bad.toml"
+  "$BIN" simulate --config "$WORK/bad.toml" --out "$WORK/bad/trace.csv" > /dev/null 2> "$WORK/err.txt"
+  local rc=$?
+  check "$1: exit 2" test $rc -eq 2
+  check "$1: message names '$3'" grep -q -- "$3" "$WORK/err.txt"
+  check "$1: nothing written" test ! -e "$WORK/bad"
+}
+bad "unknown key" '[simulation]\nsampel_time = 0.001\n' "simulation.sampel_time"
+bad "wrong type" '[simulation]\nsample_time = "fast"\n' "expected a number"
+bad "non-positive T" '[simulation]\nsample_time = -1\n' "simulation.sample_time' = -1"
+bad "non-positive period" '[scenario]\nperiod = 0\n' "scenario.period"
+bad "non-positive gain" '[controller]\nkd = 0\n' "controller.kd' = 0"
+bad "NaN gain" '[controller]\nkp = nan\n' "controller.kp' = nan"
+bad "bad enum" '[simulation]\nintegrator = "euler"\n' "one of \"rk4\", \"dopri5\""
+bad "syntax" 'x = [1,\n' "TOML syntax error"
+
+printf '[simulation]\nsample_time = 0.01\n' > "$WORK/div.toml"
+"$BIN" simulate --config "$WORK/div.toml" --kp 1e9 --json > "$WORK/div.json"
+check "diverged run exits 1" test $? -eq 1
+check "diverged run reports its time" grep -q '"message":"diverged at t = ' "$WORK/div.json"
+check "diverged J is null, not NaN" grep -q '"J":null' "$WORK/div.json"
+
+echo "cli: $pass passed, $fail failed"
+test "$fail" -eq 0
