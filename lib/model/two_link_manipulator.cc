@@ -19,7 +19,12 @@ bool TwoLinkManipulator::Options::IsValid(std::string* error) const {
          positive("m1", m1_nominal) && positive("m2", m2_nominal);
 }
 
-TwoLinkManipulator::TwoLinkManipulator(const Options& options) : options_(options) {
+TwoLinkManipulator::TwoLinkManipulator(const Options& options)
+    : options_(options),
+      l1_squared_(options.l1 * options.l1),
+      l2_squared_(options.l2 * options.l2),
+      l1_l2_(options.l1 * options.l2),
+      two_l1_l2_(2.0 * options.l1 * options.l2) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
 }
@@ -59,9 +64,11 @@ void TwoLinkManipulator::Dynamics(double /*t*/, const PositionVector& q,
   const double w1 = qdot[0], w2 = qdot[1];
 
   M->resize(2, 2);
-  const double m22 = l2 * l2 * m2;
-  const double m12 = m22 + l1 * l2 * m2 * c2;
-  (*M)(0, 0) = m22 + 2.0 * l1 * l2 * m2 * c2 + l1 * l1 * (m1 + m2);
+  // Products of lengths are precomputed where they lead an expression: C++ multiplies left to
+  // right, so (l2·l2)·m2 is the same double whether l2·l2 is formed here or in the constructor.
+  const double m22 = l2_squared_ * m2;
+  const double m12 = m22 + l1_l2_ * m2 * c2;
+  (*M)(0, 0) = m22 + two_l1_l2_ * m2 * c2 + l1_squared_ * (m1 + m2);
   (*M)(0, 1) = m12;
   (*M)(1, 0) = m12;
   (*M)(1, 1) = m22;

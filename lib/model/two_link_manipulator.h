@@ -40,6 +40,8 @@ class TwoLinkManipulator final : public MechanicalSystem {
 
  private:
   Options options_;
+  // Length products of M (see Dynamics): l1², l2², l1·l2, 2·l1·l2.
+  double l1_squared_, l2_squared_, l1_l2_, two_l1_l2_;
 };
 
 }  // namespace tunebench
