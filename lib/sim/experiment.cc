@@ -404,24 +404,16 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
       break;
     }
 
-    // Record sample k. Element loops rather than `row(k) = v.transpose()`: ten dynamic-size
-    // block assignments of 1 or 2 entries each cost more in set-up than in copying.
     trace->t[k] = t;
-    for (int i = 0; i < n; ++i) {
-      trace->q(k, i) = q[i];
-      trace->qdot(k, i) = qdot[i];
-    }
-    for (int i = 0; i < m; ++i) {
-      trace->tau(k, i) = out.tau[i];
-      trace->mu1(k, i) = out.mu1[i];
-      trace->mu2(k, i) = out.mu2[i];
-    }
-    for (int i = 0; i < h; ++i) {
-      trace->y(k, i) = y[i];
-      trace->ydot(k, i) = ydot[i];
-      trace->r(k, i) = ctx.r[i];
-      trace->w(k, i) = out.w[i];
-    }
+    trace->q.row(k) = q.transpose();
+    trace->qdot.row(k) = qdot.transpose();
+    trace->tau.row(k) = out.tau.transpose();
+    trace->mu1.row(k) = out.mu1.transpose();
+    trace->mu2.row(k) = out.mu2.transpose();
+    trace->y.row(k) = y.transpose();
+    trace->ydot.row(k) = ydot.transpose();
+    trace->r.row(k) = ctx.r.transpose();
+    trace->w.row(k) = out.w.transpose();
     trace->num_recorded = k + 1;
 
     // Advance to t_{k+1}.
