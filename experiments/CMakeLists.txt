@@ -2,10 +2,13 @@
 add_library(tunebench_experiments
   config/config.cc
   io/atomic_file.cc
+  io/figures.cc
   io/manifest.cc
   io/trace_csv.cc
+  commands/compare_controllers.cc
   commands/reproduce.cc
   commands/simulate.cc
+  studies/compare_controllers.cc
   studies/landscape.cc
   studies/reproduce.cc
   tuner_registry.cc

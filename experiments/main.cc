@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   int exit_code = tunebench::kExitOk;
   tunebench::RegisterReproduceCommand(app, &exit_code);
   tunebench::RegisterSimulateCommand(app, &exit_code);
+  tunebench::RegisterCompareControllersCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,6 +7,7 @@ add_library(tunebench_lib
   control/controller.cc
   control/udwadia_kalaba.cc
   control/robust_controller.cc
+  control/arc_controller.cc
   sim/scenario.cc
   sim/trace.cc
   sim/experiment.cc

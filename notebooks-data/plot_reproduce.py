@@ -38,25 +38,49 @@ def iterations_figure(csv, title, path):
     save(fig, path)
 
 
-def main(folder):
-    iterations_figure(os.path.join(folder, "iterations_8.csv"),
-                      "Fig. 4: IFT, 8 iterations (p = 2)",
-                      os.path.join(folder, "fig4_iterations_8.png"))
-    iterations_figure(os.path.join(folder, "iterations_50.csv"),
-                      "Fig. 6: IFT, 50 iterations (p = 2)",
-                      os.path.join(folder, "fig6_iterations_50.png"))
+def traces_figure(folder, runs, column, ylabel, title, path, desired=None):
     fig, ax = plt.subplots(figsize=(8, 4))
-    for name, label in [("trace_i0.csv", "i = 0"), ("trace_i8.csv", "i = 8"),
-                        ("trace_nominal.csv", "i = 8, nominal plant")]:
+    for name, label in runs:
         tr = pd.read_csv(os.path.join(folder, name))
-        ax.plot(tr["t"], tr["theta1"] + tr["theta2"], label=label, lw=1.2)
-    ax.axhline(0.0, color="k", lw=0.8, ls="--", label="desired (0)")
+        ax.plot(tr["t"], column(tr), label=label, lw=1.1)
+    if desired is not None:
+        ax.axhline(desired, color="k", lw=0.8, ls="--", label="desired (0)")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("θ1 + θ2 [rad]")
-    ax.set_title("Fig. 5: constraint error, i = 0 vs i = 8 vs nominal")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
-    save(fig, os.path.join(folder, "fig5_constraint_error.png"))
+    save(fig, path)
+
+
+def main(folder):
+    """Draws every figure whose CSVs are in `folder` (reproduce writes all of them,
+    compare-controllers the comparison ones)."""
+    have = lambda *names: all(os.path.exists(os.path.join(folder, n)) for n in names)
+    out = lambda name: os.path.join(folder, name)
+    if have("iterations_8.csv"):
+        iterations_figure(out("iterations_8.csv"), "Fig. 4: IFT, 8 iterations (p = 2)",
+                          out("fig4_iterations_8.png"))
+    if have("iterations_50.csv"):
+        iterations_figure(out("iterations_50.csv"), "Fig. 6: IFT, 50 iterations (p = 2)",
+                          out("fig6_iterations_50.png"))
+    constraint = lambda tr: tr["theta1"] + tr["theta2"]
+    if have("trace_i0.csv", "trace_i8.csv", "trace_i8_nominal_plant.csv"):
+        traces_figure(folder, [("trace_i0.csv", "i = 0"), ("trace_i8.csv", "i = 8"),
+                               ("trace_i8_nominal_plant.csv", "i = 8, nominal plant")],
+                      constraint, "θ1 + θ2 [rad]",
+                      "Fig. 5: constraint error, i = 0 vs i = 8 vs nominal",
+                      out("fig5_constraint_error.png"), desired=0.0)
+    if have("trace_i8.csv", "trace_arc.csv"):
+        traces_figure(folder, [("trace_i8.csv", "robust, i = 8"), ("trace_arc.csv", "ARC")],
+                      constraint, "θ1 + θ2 [rad]", "Fig. 7: i = 8 vs ARC vs desired",
+                      out("fig7_constraint_comparison.png"), desired=0.0)
+    if have("trace_i0.csv", "trace_i8.csv", "trace_arc.csv"):
+        runs = [("trace_i0.csv", "i = 0"), ("trace_i8.csv", "i = 8"), ("trace_arc.csv", "ARC")]
+        traces_figure(folder, runs, lambda tr: tr["tau1"], "τ1 [N·m]",
+                      "Fig. 8: input torque τ1", out("fig8_tau1.png"))
+        traces_figure(folder, runs, lambda tr: tr["tau2"], "τ2 [N·m]",
+                      "Fig. 9: input torque τ2", out("fig9_tau2.png"))
 
 
 if __name__ == "__main__":

@@ -14,5 +14,6 @@ inline constexpr int kExitBadInput = 2;    // bad flag, config or file: nothing 
 // Sets *exit_code when the subcommand runs.
 void RegisterSimulateCommand(CLI::App& app, int* exit_code);
 void RegisterReproduceCommand(CLI::App& app, int* exit_code);
+void RegisterCompareControllersCommand(CLI::App& app, int* exit_code);
 
 }  // namespace tunebench

@@ -141,7 +141,7 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--lambda", flags->lambda,
                   "effort weight λ >= 0 of J, or \"calibrated\" (overrides cost.lambda)");
   cmd->add_option("--controller", flags->controller,
-                  "controller: robust | nominal (overrides controller.kind)");
+                  "controller: robust | nominal | arc (overrides controller.kind)");
   cmd->add_option("--out", flags->out,
                   "write the per-sample trace to this CSV file, and a manifest (config, "
                   "versions, result) beside it as <name>.manifest.json");

@@ -9,6 +9,7 @@
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
+#include "lib/control/arc_controller.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/two_link_constraints.h"
 #include "lib/model/two_link_manipulator.h"
@@ -352,9 +353,19 @@ void Validate(const Config& c) {
          "\"digital\" when noise.sigma_y or noise.sigma_ydot > 0 (noise is sampled)");
   }
 
-  RequireOneOf("controller.kind", c.controller.kind, {"robust", "nominal"});
+  RequireOneOf("controller.kind", c.controller.kind, {"robust", "nominal", "arc"});
   RequirePositive("controller.kp", c.controller.kp);
   RequirePositive("controller.kd", c.controller.kd);
+  const auto& arc = c.controller.arc;
+  RequirePositive("controller.arc.kappa", arc.kappa);
+  RequirePositive("controller.arc.k1", arc.k1);
+  RequirePositive("controller.arc.k2", arc.k2);
+  RequirePositive("controller.arc.alpha0", arc.alpha0);
+  RequirePositive("controller.arc.epsilon", arc.epsilon);
+  {
+    const std::size_t h = s.constraint == "swinging_link" ? 2 : 1;
+    if (!arc.P.empty()) RequireFiniteVector("controller.arc.P", arc.P, h * h);
+  }
 
   const auto& t = c.tuner;
   RequireFiniteVector("tuner.initial_gains", t.initial_gains, 2);
@@ -452,7 +463,27 @@ std::shared_ptr<const Controller> BuildController(const Config& config, const Sc
   Validate(config);
   // To add a controller: implement lib/control/Controller and add its name here and in Validate.
   if (config.controller.kind == "robust") return std::make_shared<RobustController>(scenario.system);
+  if (config.controller.kind == "arc") return BuildArcController(config, scenario);
   return std::make_shared<NominalController>(scenario.system);
+}
+
+std::shared_ptr<const Controller> BuildArcController(const Config& config,
+                                                     const Scenario& scenario) {
+  const auto& c = config.controller.arc;
+  ArcController::Options o;
+  o.kappa = c.kappa;
+  o.k1 = c.k1;
+  o.k2 = c.k2;
+  o.alpha0 = c.alpha0;
+  o.epsilon = c.epsilon;
+  const int h = scenario.constraint->num_constraints();
+  if (!c.P.empty()) {
+    o.P = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        c.P.data(), h, h);
+  }
+  std::string error;
+  if (!o.IsValid(h, &error)) throw ConfigError("config key " + error);
+  return std::make_shared<ArcController>(scenario.system, h, o);
 }
 
 GainVector BuildGains(const Config& config, const Controller& controller) {

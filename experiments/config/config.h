@@ -93,6 +93,10 @@ struct Config {
     std::string kind = "robust";
     double kp = 40.0;
     double kd = 0.1;
+    struct Arc {  // ../shared/ARC.md defaults for the two-link example
+      std::vector<double> P;  // h × h row-major; empty = identity
+      double kappa = 5.0, k1 = 1.0, k2 = 0.1, alpha0 = 0.1, epsilon = 0.1;
+    } arc;
   } controller;
 
   struct Cost {
@@ -154,9 +158,19 @@ void VisitConfig(Visitor& v, Config& c) {
 
   v.Section("controller", "The controller under test (SPEC §3).");
   v.Field("controller.kind", &c.controller.kind,
-          "\"robust\" (τ = μ1 + K w, gains kp, kd) or \"nominal\" (τ = μ1)");
+          "\"robust\" (τ = μ1 + K w, gains kp, kd), \"nominal\" (τ = μ1) or \"arc\" (Chen's "
+          "adaptive robust controller, [controller.arc])");
   v.Field("controller.kp", &c.controller.kp, "kP > 0 (robust)");
   v.Field("controller.kd", &c.controller.kd, "kD > 0 (robust)");
+  auto& arc = c.controller.arc;
+  v.Section("controller.arc", "Chen's ARC, a reconstruction (ARC.md): parameters.");
+  v.Field("controller.arc.P", &arc.P, "P (h × h, row-major, symmetric positive definite); [] = I");
+  v.Field("controller.arc.kappa", &arc.kappa, "κ > 0");
+  v.Field("controller.arc.k1", &arc.k1, "adaptation gain k1 > 0");
+  v.Field("controller.arc.k2", &arc.k2, "leakage k2 > 0");
+  v.Field("controller.arc.alpha0", &arc.alpha0, "α̂(0) > 0");
+  v.Field("controller.arc.epsilon", &arc.epsilon,
+          "boundary layer ε > 0 (≤ 0.01 is unstable when sampled at T = 1e-3)");
 
   v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (SPEC §5).");
   v.Field("cost.lambda", &c.cost.lambda,
@@ -205,6 +219,7 @@ void Validate(const Config& config);
 Scenario BuildScenario(const Config& config);
 SimulationOptions BuildSimulationOptions(const Config& config);
 std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario);
+std::shared_ptr<const Controller> BuildArcController(const Config& config, const Scenario& scenario);
 GainVector BuildGains(const Config& config, const Controller& controller);
 
 // λ of the criterion: the configured number, or the calibrated value (one experiment at

@@ -11,8 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/io/trace_csv.h"
+#include "experiments/studies/compare_controllers.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/tuner_registry.h"
 #include "lib/control/robust_controller.h"
@@ -89,13 +91,6 @@ Trace RunTrace(const Experiment& e, const GainVector& rho) {
   return e.Run(in);
 }
 
-// RMS and peak of |y| over samples [from, N).
-std::pair<double, double> ErrorStats(const Trace& t, int from) {
-  const int n = t.num_samples - from;
-  const auto block = t.y.bottomRows(n);
-  return {std::sqrt(block.squaredNorm() / n), block.cwiseAbs().maxCoeff()};
-}
-
 std::string Verdict(bool holds) { return holds ? "holds" : "does not hold"; }
 
 }  // namespace
@@ -164,20 +159,13 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
   const GainVector rho8 = have8 ? tr[8].rho : tr.back().rho;
   const GainVector rho50 = have50 ? tr[50].rho : tr.back().rho;
 
-  // Traces for Fig. 5: i = 0, i = 8, and ρ8 on the nominal plant (no uncertainty).
-  const Trace trace0 = RunTrace(*experiment, rho0);
-  const Trace trace8 = RunTrace(*experiment, rho8);
-  Scenario nominal_scenario = scenario;
-  nominal_scenario.uncertainty = std::make_shared<NoUncertainty>();
-  const Experiment nominal(nominal_scenario,
-                           std::make_shared<RobustController>(nominal_scenario.system), sim);
-  const Trace trace_nominal = RunTrace(nominal, rho8);
-  const auto names = scenario.system->position_names();
-  for (const auto& [file, trace] : {std::pair{"trace_i0.csv", &trace0},
-                                    std::pair{"trace_i8.csv", &trace8},
-                                    std::pair{"trace_nominal.csv", &trace_nominal}}) {
-    WriteFileAtomically(out / file, [&](std::ostream& s) { WriteTraceCsv(*trace, names, s); });
-  }
+  // Traces and metrics of Figs. 5 and 7–9: i = 0, i = 8, ARC, the nominal controller, and
+  // i = 8 on the nominal plant (no uncertainty).
+  std::cout << "  controller comparison: i = 0, i = 8, ARC, nominal\n";
+  const ComparisonResult comparison = RunControllerComparison(config, rho0, rho8, out.string());
+  const ControllerMetrics& m0 = comparison.metrics[0];
+  const ControllerMetrics& m8 = comparison.metrics[1];
+  const ControllerMetrics& m8n = comparison.metrics[4];
 
   // Ground truth and gradient checks.
   std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {} threads\n",
@@ -211,7 +199,8 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
 
   // The λ- and a-free check at the paper's own reported gains.
   const Trace paper8 = RunTrace(*experiment, Gains(kPaperKp8, kPaperKd8));
-  const CostParts parts0 = ComputeCostParts(trace0), parts_paper8 = ComputeCostParts(paper8);
+  const CostParts parts0 = ComputeCostParts(RunTrace(*experiment, rho0));
+  const CostParts parts_paper8 = ComputeCostParts(paper8);
   const double ratio = parts_paper8.Total(lambda.value) / parts0.Total(lambda.value);
   const double ratio_track = parts_paper8.tracking / parts0.tracking;
   const double ratio_effort = parts_paper8.effort / parts0.effort;
@@ -220,11 +209,10 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
   const double paper_ratio = kPaperJ8 / kPaperJ0;
 
   // Constraint error late in the period (last quarter).
-  const int late = N - N / 4;
-  const auto [rms0, peak0] = ErrorStats(trace0, late);
-  const auto [rms8, peak8] = ErrorStats(trace8, late);
-  const auto [rmsn, peakn] = ErrorStats(trace_nominal, late);
-  const double initial_error = std::abs(trace0.y(0, 0));
+  const double rms0 = m0.rms_error_late, peak0 = m0.peak_error_late;
+  const double rms8 = m8.rms_error_late, peak8 = m8.peak_error_late;
+  const double rmsn = m8n.rms_error_late, peakn = m8n.peak_error_late;
+  const double initial_error = std::abs(scenario.q0.sum());
 
   // REPORT.md — every number below is computed in this run.
   const double J0 = have8 ? tr[0].J : NAN, J8 = have8 ? tr[8].J : NAN;
@@ -322,9 +310,13 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
        "uncertainty causes.\n\n"
     << "## Files\n\n"
     << "`iterations_8.csv`, `iterations_50.csv` (p = 2), `iterations_50_p1.csv`, "
-       "`iterations_50_p0.csv`; `trace_i0.csv`, `trace_i8.csv`, `trace_nominal.csv`; "
+       "`iterations_50_p0.csv`; traces `trace_i0.csv`, `trace_i8.csv`, `trace_arc.csv`, "
+       "`trace_nominal_controller.csv`, `trace_i8_nominal_plant.csv`; `controllers.csv`; "
        "`landscape.csv`; `config.toml`, `manifest.json`; figures `fig4_iterations_8.png`, "
-       "`fig5_constraint_error.png`, `fig6_iterations_50.png`.\n";
+       "`fig5_constraint_error.png`, `fig6_iterations_50.png`, `fig7_constraint_comparison.png`, "
+       "`fig8_tau1.png`, `fig9_tau2.png`.\n";
+
+  r << "\n" << comparison.markdown;
 
   WriteFileAtomically(out / "config.toml", ToToml(config));
   manifest["lambda"] = lambda.value;
@@ -336,22 +328,7 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
 
   // Figures: the same Python script users can rerun on these CSVs.
   std::string figures = "not drawn (--no-figures)";
-  if (options.figures) {
-    const fs::path script = fs::path("notebooks-data") / "plot_reproduce.py";
-    const std::string python = std::system("/usr/bin/python3 -c 'import matplotlib' 2>/dev/null") == 0
-                                   ? "/usr/bin/python3"
-                                   : "python3";
-    if (!fs::exists(script)) {
-      figures = "not drawn: " + script.string() + " not found (run from the repository root)";
-    } else if (std::system((python + " -c 'import matplotlib, pandas' 2>/dev/null").c_str()) != 0) {
-      figures = "not drawn: matplotlib/pandas missing — install with `apt-get install "
-                "python3-matplotlib python3-pandas`, then run `python3 " + script.string() +
-                " " + out.string() + "`";
-    } else {
-      const int rc = std::system((python + " " + script.string() + " " + out.string()).c_str());
-      figures = rc == 0 ? "drawn" : "the plotting script failed (exit " + std::to_string(rc) + ")";
-    }
-  }
+  if (options.figures) figures = DrawFigures("plot_reproduce.py", out.string());
   manifest["figures"] = figures;
   WriteFileAtomically(out / "REPORT.md", r.str());
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");

@@ -416,8 +416,10 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
     trace->w.row(k) = out.w.transpose();
     trace->num_recorded = k + 1;
 
-    // Advance to t_{k+1}.
+    // Advance to t_{k+1}. A failure inside the step reports the state at t_k, not the
+    // half-integrated one the stepper leaves behind.
     const double t_next = (k + 1) * T;
+    const State x_at_sample = x;
     bool stepped = true;
     try {
       if (options_.mode == ControlMode::kDigital) {
@@ -438,6 +440,7 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
           stepped = Dopri5Interval(dopri5, rhs, x, t, t_next, &dopri5_dt, &error);
         }
         if (ctx.failed) {
+          x = x_at_sample;
           fail(ExperimentOutcome::kModelError, t, ctx.error);
           break;
         }
@@ -447,6 +450,7 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
       error = e.what();
     }
     if (!stepped) {
+      x = x_at_sample;
       fail(ExperimentOutcome::kDiverged, t, error);
       break;
     }

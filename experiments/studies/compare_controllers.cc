@@ -1,0 +1,144 @@
+#include "experiments/studies/compare_controllers.h"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "experiments/io/atomic_file.h"
+#include "experiments/io/trace_csv.h"
+#include "lib/control/robust_controller.h"
+#include "lib/model/uncertainty.h"
+#include "lib/sim/experiment.h"
+
+namespace tunebench {
+
+ControllerMetrics ComputeControllerMetrics(const std::string& label, const std::string& controller,
+                                           const Trace& trace) {
+  ControllerMetrics m;
+  m.label = label;
+  m.controller = controller;
+  m.outcome = ToString(trace.status.outcome);
+  const int n = trace.num_recorded;
+  if (n == 0) return m;
+  // The constraint value f = y − noise; noise-free here, so y is f.
+  const auto f = trace.y.topRows(n);
+  m.rms_error = std::sqrt(f.squaredNorm() / n);
+  m.peak_error = f.cwiseAbs().maxCoeff();
+  const int from = trace.num_samples - trace.num_samples / 4;
+  if (n > from) {
+    const auto late = trace.y.middleRows(from, n - from);
+    m.rms_error_late = std::sqrt(late.squaredNorm() / (n - from));
+    m.peak_error_late = late.cwiseAbs().maxCoeff();
+  }
+  const auto tau = trace.tau.topRows(n);
+  for (Eigen::Index j = 0; j < tau.cols(); ++j) {
+    m.rms_tau.push_back(std::sqrt(tau.col(j).squaredNorm() / n));
+    m.peak_tau.push_back(tau.col(j).cwiseAbs().maxCoeff());
+  }
+  m.energy = trace.sample_time * tau.squaredNorm();
+  return m;
+}
+
+ComparisonResult RunControllerComparison(const Config& config, const GainVector& rho_untuned,
+                                         const GainVector& rho_tuned, const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  const Scenario scenario = BuildScenario(config);
+  const SimulationOptions sim = BuildSimulationOptions(config);
+  const auto robust = std::make_shared<RobustController>(scenario.system);
+  const auto arc = BuildArcController(config, scenario);
+  const auto nominal = std::make_shared<NominalController>(scenario.system);
+  const Experiment robust_e(scenario, robust, sim), arc_e(scenario, arc, sim),
+      nominal_e(scenario, nominal, sim);
+  Scenario nominal_plant = scenario;
+  nominal_plant.uncertainty = std::make_shared<NoUncertainty>();
+  const Experiment tuned_nominal_plant_e(nominal_plant, robust, sim);
+
+  ExperimentInput untuned_in, tuned_in, none_in;
+  untuned_in.gains = rho_untuned;
+  tuned_in.gains = rho_tuned;
+  none_in.gains = GainVector(0);
+  struct Run {
+    std::string label;
+    const Experiment* e;
+    const ExperimentInput* in;
+  };
+  const std::vector<Run> runs = {{"i0", &robust_e, &untuned_in},
+                                 {"i8", &robust_e, &tuned_in},
+                                 {"arc", &arc_e, &none_in},
+                                 {"nominal_controller", &nominal_e, &none_in},
+                                 {"i8_nominal_plant", &tuned_nominal_plant_e, &tuned_in}};
+  ComparisonResult result;
+  const auto names = scenario.system->position_names();
+  for (const Run& run : runs) {
+    const Trace trace = run.e->Run(*run.in);
+    WriteFileAtomically(fs::path(out_dir) / ("trace_" + run.label + ".csv"),
+                        [&](std::ostream& s) { WriteTraceCsv(trace, names, s); });
+    result.metrics.push_back(
+        ComputeControllerMetrics(run.label, run.e->controller().name(), trace));
+  }
+
+  std::ostringstream csv;
+  csv << "label,controller,outcome,rms_error,peak_error,rms_error_late,peak_error_late";
+  for (std::size_t j = 0; j < result.metrics[0].rms_tau.size(); ++j) {
+    csv << fmt::format(",rms_tau{0},peak_tau{0}", j + 1);
+  }
+  csv << ",energy\n";
+  for (const auto& m : result.metrics) {
+    csv << fmt::format("{},{},{},{},{},{},{}", m.label, m.controller, m.outcome, m.rms_error,
+                       m.peak_error, m.rms_error_late, m.peak_error_late);
+    for (std::size_t j = 0; j < m.rms_tau.size(); ++j) csv << fmt::format(",{},{}", m.rms_tau[j], m.peak_tau[j]);
+    csv << fmt::format(",{}\n", m.energy);
+  }
+  WriteFileAtomically(fs::path(out_dir) / "controllers.csv", csv.str());
+
+  const ControllerMetrics &untuned = result.metrics[0], &tuned = result.metrics[1],
+                          &arc_m = result.metrics[2], &tuned_nom = result.metrics[4];
+  const double initial = std::abs(scenario.q0.sum());
+  auto verdict = [](bool b) { return b ? "holds" : "does not hold"; };
+  auto max_of = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+  std::ostringstream r;
+  r << "## Controller comparison (paper Figs. 7–9)\n\n"
+    << fmt::format("Robust controller untuned ρ = [{:.4g}, {:.4g}] and tuned ρ = [{:.4g}, {:.4g}], "
+                   "Chen's ARC (a reconstruction, ARC.md; κ = {}, k1 = {}, k2 = {}, α̂(0) = {}, "
+                   "ε = {}), and the nominal Udwadia–Kalaba controller, on the same scenario. "
+                   "Errors are of the constraint value θ1 + θ2 (desired 0); \"late\" is the last "
+                   "quarter of the period; energy is ∫‖τ‖² dt.\n\n",
+                   rho_untuned[0], rho_untuned[1], rho_tuned[0], rho_tuned[1],
+                   config.controller.arc.kappa, config.controller.arc.k1, config.controller.arc.k2,
+                   config.controller.arc.alpha0, config.controller.arc.epsilon)
+    << "| controller | outcome | RMS err | peak err | RMS err late | peak err late | RMS τ1 | peak τ1 | RMS τ2 | peak τ2 | energy |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : result.metrics) {
+    r << fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g}", m.label, m.outcome,
+                     m.rms_error, m.peak_error, m.rms_error_late, m.peak_error_late);
+    for (std::size_t j = 0; j < m.rms_tau.size(); ++j) r << fmt::format(" | {:.4g} | {:.4g}", m.rms_tau[j], m.peak_tau[j]);
+    r << fmt::format(" | {:.4g} |\n", m.energy);
+  }
+  r << "\n| claim | tunebench | verdict |\n|---|---|---|\n"
+    << fmt::format("| the tuned controller's error is much smaller than ARC's | RMS {:.4g} vs {:.4g} rad | {} |\n",
+                   tuned.rms_error, arc_m.rms_error, verdict(tuned.rms_error < arc_m.rms_error))
+    << fmt::format("| the tuned controller removes the error in about one period | late RMS {:.4g} rad, {:.0f} % of the initial {:.3g} | {} (below 10 %) |\n",
+                   tuned.rms_error_late, 100 * tuned.rms_error_late / initial, initial,
+                   verdict(tuned.rms_error_late <= 0.1 * initial))
+    << fmt::format("| ARC cannot remove the error in one period | ARC late RMS {:.4g} rad ({:.0f} % of the initial) | {} |\n",
+                   arc_m.rms_error_late, 100 * arc_m.rms_error_late / initial,
+                   verdict(arc_m.rms_error_late > 0.1 * initial))
+    << fmt::format("| ARC's torques are larger than the tuned controller's | peak {:.4g} vs {:.4g} N·m; energy {:.4g} vs {:.4g} | {} |\n",
+                   max_of(arc_m.peak_tau), max_of(tuned.peak_tau), arc_m.energy, tuned.energy,
+                   verdict(max_of(arc_m.peak_tau) > max_of(tuned.peak_tau) && arc_m.energy > tuned.energy))
+    << fmt::format("| the untuned controller has larger peak torques than the tuned one | {:.4g} vs {:.4g} N·m | {} |\n\n",
+                   max_of(untuned.peak_tau), max_of(tuned.peak_tau),
+                   verdict(max_of(untuned.peak_tau) > max_of(tuned.peak_tau)))
+    << fmt::format("What the mass uncertainty does to \"removed within one period\": the tuned "
+                   "controller on the nominal plant (no uncertainty) ends the period with late "
+                   "RMS error {:.4g} rad against {:.4g} rad on the uncertain plant — the PD part "
+                   "only bounds the error the time-varying masses cause (SPEC §3). ARC never sees "
+                   "β1, so it holds θ1 + θ2 near its initial {:.3g} (ARC.md).\n",
+                   tuned_nom.rms_error_late, tuned.rms_error_late, scenario.q0.sum());
+  result.markdown = r.str();
+  return result;
+}
+
+}  // namespace tunebench

@@ -1,0 +1,98 @@
+#include "lib/control/arc_controller.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
+#include <fmt/format.h>
+
+#include "lib/core/small_linear_algebra.h"
+
+namespace tunebench {
+
+bool ArcController::Options::IsValid(int h, std::string* error) const {
+  auto positive = [&](const char* key, double v) {
+    if (std::isfinite(v) && v > 0) return true;
+    *error = fmt::format("controller.arc.{} = {} is invalid: expected a finite number > 0", key, v);
+    return false;
+  };
+  if (!positive("kappa", kappa) || !positive("k1", k1) || !positive("k2", k2) ||
+      !positive("alpha0", alpha0) || !positive("epsilon", epsilon)) {
+    return false;
+  }
+  if (P.size() == 0) return true;
+  if (P.rows() != h || P.cols() != h) {
+    *error = fmt::format("controller.arc.P is {} × {}: expected h × h = {} × {}", P.rows(),
+                         P.cols(), h, h);
+    return false;
+  }
+  if (!P.allFinite() || (P - P.transpose()).norm() > 1e-12 * P.norm()) {
+    *error = "controller.arc.P is invalid: expected a finite symmetric matrix";
+    return false;
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(P);
+  if (llt.info() != Eigen::Success) {
+    *error = "controller.arc.P is invalid: expected a positive definite matrix";
+    return false;
+  }
+  return true;
+}
+
+ArcController::ArcController(std::shared_ptr<const MechanicalSystem> system, int num_constraints,
+                             Options options)
+    : uk_(std::move(system)), options_(std::move(options)) {
+  std::string error;
+  if (num_constraints < 1 || num_constraints > kMaxConstraints) {
+    throw std::invalid_argument(fmt::format("ArcController: h = {} constraints, expected 1..{}",
+                                            num_constraints, kMaxConstraints));
+  }
+  if (!options_.IsValid(num_constraints, &error)) throw std::invalid_argument(error);
+  if (options_.P.size() == 0) {
+    P_ = BoundedMatrix<kMaxConstraints, kMaxConstraints>::Identity(num_constraints, num_constraints);
+  } else {
+    P_ = options_.P;
+  }
+}
+
+ControllerStateVector ArcController::InitialState() const {
+  ControllerStateVector z(1);
+  z[0] = options_.alpha0;
+  return z;
+}
+
+bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
+                            std::string* error) const {
+  UdwadiaKalabaTerms terms;
+  if (!uk_.Compute(in.t, in.q, in.qdot, in.constraint, &terms, error)) return false;
+  const MechanicalSystem& system = uk_.system();
+  const int n = static_cast<int>(in.q.size());
+  const double alpha = in.state[0];
+
+  // v = Aᵀ P β with the measured first-order error β = ydot.
+  const PositionVector v = in.constraint.A.transpose() * (P_ * in.ydot);
+  const double qdot_norm = in.qdot.norm();
+  const double pi_hat = (1.0 + qdot_norm) * (1.0 + qdot_norm);
+  const double pi = alpha * pi_hat;
+  const PositionVector mu = v * pi;
+  const double mu_norm = mu.norm();
+  const double gamma = mu_norm > options_.epsilon ? 1.0 / mu_norm : 1.0 / options_.epsilon;
+  // p2 + p3 = −M̄ (κ v + γ Π μ)
+  const PositionVector feedback = -(terms.M * (options_.kappa * v + gamma * pi * mu));
+
+  InputMatrix B;
+  system.Actuation(in.t, in.q, &B);
+  const Eigen::CompleteOrthogonalDecomposition<InputMatrix> cod(B);
+  out->mu1 = terms.mu1;
+  out->mu2 = cod.solve(feedback);  // B⁺ (p2 + p3): the least-squares solution is B⁺ x
+  out->tau = out->mu1 + out->mu2;
+  MassMatrix M_inv;
+  InvertSymmetricPositiveDefinite(terms.M, &M_inv);
+  out->w = in.constraint.A * (M_inv * (B * out->mu2));
+  out->state_derivative.resize(1);
+  out->state_derivative[0] = options_.k1 * pi_hat * v.norm() - options_.k2 * alpha;
+  (void)n;
+  return true;
+}
+
+}  // namespace tunebench

@@ -1,0 +1,64 @@
+// Chen's adaptive robust controller (ARC), the paper's baseline (SPEC §8, ../shared/ARC.md).
+//
+// RECONSTRUCTION. The paper compares with "the ARC method in Reference 17" (Chen and Zhang,
+// J. Franklin Inst. 347 (2010) 69–86), whose full text was not available. This is the Chen-type
+// ARC in its standard structure, with a Lyapunov argument that closes for exactly this form
+// (ARC.md); a user with the original can change the constants in Options. It is checked in
+// tests/arc_test.cc: the Lyapunov function decreases outside the proof's bound, β stays in a small
+// band, α̂ stays positive and bounded, and continuous and digital modes agree in character.
+//
+// With β = A q̇ − c (first order only: ARC never sees β1), P = Pᵀ > 0 (h × h), v = Aᵀ P β (n):
+//   p1 = Aᵀ (A M̄⁻¹ Aᵀ)⁻¹ (b − A M̄⁻¹ Q̄)         the Udwadia–Kalaba force (τ part: μ1 = B⁺ p1)
+//   p2 = −κ M̄ v
+//   Π̂  = (1 + ‖q̇‖)²,  Π = α̂ Π̂,  μ = v Π
+//   γ  = 1/‖μ‖ if ‖μ‖ > ε, else 1/ε              (boundary layer)
+//   p3 = −γ M̄ μ Π
+//   τ  = B⁺ (p1 + p2 + p3)
+//   dα̂/dt = k1 Π̂ ‖v‖ − k2 α̂                     (leakage; α̂ is the controller's one state)
+//
+// Trace conventions: mu1 = B⁺ p1, mu2 = B⁺ (p2 + p3), and w = A M̄⁻¹ B mu2, the constraint-space
+// command of the feedback part (for the robust controller the same formula gives its w).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "lib/control/controller.h"
+#include "lib/control/udwadia_kalaba.h"
+
+namespace tunebench {
+
+class ArcController final : public Controller {
+ public:
+  struct Options {
+    Eigen::MatrixXd P;      // h × h, symmetric positive definite; empty means identity
+    double kappa = 5.0;     // κ > 0
+    double k1 = 1.0;        // adaptation gain > 0
+    double k2 = 0.1;        // leakage > 0
+    double alpha0 = 0.1;    // α̂(0) > 0
+    double epsilon = 0.1;   // boundary layer ε > 0 (≤ 0.01 is unstable when sampled at 1 ms)
+    // Names the field, the value and the bound; `h` is the number of constraints.
+    bool IsValid(int h, std::string* error) const;
+  };
+
+  // Throws std::invalid_argument when the options are invalid for h constraints.
+  ArcController(std::shared_ptr<const MechanicalSystem> system, int num_constraints,
+                Options options);
+
+  std::string name() const override { return "arc"; }
+  std::vector<std::string> gain_names() const override { return {}; }
+  int num_states() const override { return 1; }
+  ControllerStateVector InitialState() const override;
+  bool Compute(const ControllerInput& input, ControllerOutput* output,
+               std::string* error) const override;
+  const Options& options() const { return options_; }
+
+ private:
+  UdwadiaKalaba uk_;
+  Options options_;
+  BoundedMatrix<kMaxConstraints, kMaxConstraints> P_;
+};
+
+}  // namespace tunebench
