@@ -105,75 +105,7 @@ TEST(IftGradient, MatchesFiniteDifferencesOnNominalModel) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// 2. Unbiasedness under measurement noise: 3 experiments unbiased, the 2-experiment shortcut not.
-
-struct NoiseBias {
-  Eigen::Vector2d z3, z2, m3, m2, clean;
-};
-
-NoiseBias MeasureNoiseBias(double fraction) {
-  const GainVector rho = Rho(40, 0.1);
-  auto clean = MakePaperExperiment(false);
-  Trace t0 = clean->Run({.gains = rho});
-  const double y_rms = std::sqrt(t0.y.squaredNorm() / static_cast<double>(t0.y.size()));
-  const Eigen::Vector2d g_clean =
-      NoiseFreeIft(*MakeSimulatedRunner(clean), rho, kPaperLambda, 1.0);
-
-  SimulationOptions o;
-  o.noise.sigma_y = o.noise.sigma_ydot = fraction * y_rms;
-  o.noise.seed = 12345;
-  auto noisy = MakePaperExperiment(false, o);
-  constexpr int kSeeds = 200;
-  Eigen::MatrixXd g3(kSeeds, 2), g2(kSeeds, 2);
-  Trace e1, e2, e3;
-  for (int i = 0; i < kSeeds; ++i) {
-    ExperimentInput in;
-    in.gains = rho;
-    in.experiment_index = 3 * i;
-    noisy->Run(in, &e1);
-    const Eigen::MatrixXd ref = -e1.y;
-    in.reference = &ref;
-    in.experiment_index = 3 * i + 1;
-    noisy->Run(in, &e2);
-    in.reference = nullptr;
-    in.experiment_index = 3 * i + 2;
-    noisy->Run(in, &e3);
-    EXPECT_TRUE(e1.status.ok() && e2.status.ok() && e3.status.ok());
-    g3.row(i) = EstimateIftGradient(e1, e2, e3, rho, kPaperLambda, 1.0,
-                                    IftGradientVariant::kCorrected).gradient.transpose();
-    g2.row(i) = EstimateIftGradient(e1, e2, e1, rho, kPaperLambda, 1.0,
-                                    IftGradientVariant::kCorrected).gradient.transpose();
-  }
-  auto stats = [&](const Eigen::MatrixXd& g, Eigen::Vector2d* mean, Eigen::Vector2d* se) {
-    *mean = g.colwise().mean().transpose();
-    const Eigen::MatrixXd c = g.rowwise() - mean->transpose();
-    *se = (c.colwise().squaredNorm() / (kSeeds - 1.0) / kSeeds).cwiseSqrt().transpose();
-  };
-  Eigen::Vector2d m3, se3, m2, se2;
-  stats(g3, &m3, &se3);
-  stats(g2, &m2, &se2);
-  const Eigen::Vector2d z3 = (m3 - g_clean).cwiseQuotient(se3);
-  const Eigen::Vector2d z2 = (m2 - g_clean).cwiseQuotient(se2);
-  std::cout << "y_rms=" << y_rms << " sigma=" << o.noise.sigma_y << "\n  clean=["
-            << g_clean.transpose() << "]\n  3-exp mean=[" << m3.transpose() << "] se=["
-            << se3.transpose() << "] z=[" << z3.transpose() << "]\n  2-exp mean=["
-            << m2.transpose() << "] se=[" << se2.transpose() << "] z=[" << z2.transpose()
-            << "]\n";
-  return {z3, z2, m3, m2, g_clean};
-}
-
-TEST(IftGradient, NoiseBiasMeasurement) {
-  // Measured (200 seeds, rho = [40, 0.1]): at sigma = 1e-9 * rms(y) the 3-experiment mean is
-  // within ~1 SE of the noise-free estimate. At 1e-4 and 5 % of rms(y) BOTH the 3-experiment
-  // and the 2-experiment means sit 4-19 SE from the noise-free estimate, by about the same
-  // amount (the 3-vs-2 difference is < 1.2 SE): the uncertain closed loop responds to noise
-  // far from linearly, so SPEC §6's "unbiased" argument does not hold here. Only the
-  // tiny-noise case is asserted; the 5 % numbers are printed. See the report.
-  const NoiseBias tiny = MeasureNoiseBias(1e-9);
-  EXPECT_LT(tiny.z3.cwiseAbs().maxCoeff(), 3.0);
-  const NoiseBias five = MeasureNoiseBias(0.05);
-  EXPECT_TRUE(five.m3.allFinite() && five.m2.allFinite());
-}
+// 2. Measurement noise: tests/ift_noise_test.cc (IftGradient.NoiseShiftVsGradientOfExpectedCost).
 
 // ---------------------------------------------------------------------------------------------
 // 3. An exactly linear loop, on which the IFT estimate is exact.
