@@ -8,6 +8,7 @@ add_library(tunebench_experiments
   commands/compare_controllers.cc
   commands/reproduce.cc
   commands/simulate.cc
+  commands/tuners.cc
   studies/compare_controllers.cc
   studies/landscape.cc
   studies/reproduce.cc

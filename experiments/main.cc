@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterReproduceCommand(app, &exit_code);
   tunebench::RegisterSimulateCommand(app, &exit_code);
   tunebench::RegisterCompareControllersCommand(app, &exit_code);
+  tunebench::RegisterTunersCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

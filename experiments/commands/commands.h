@@ -15,5 +15,6 @@ inline constexpr int kExitBadInput = 2;    // bad flag, config or file: nothing 
 void RegisterSimulateCommand(CLI::App& app, int* exit_code);
 void RegisterReproduceCommand(CLI::App& app, int* exit_code);
 void RegisterCompareControllersCommand(CLI::App& app, int* exit_code);
+void RegisterTunersCommand(CLI::App& app, int* exit_code);
 
 }  // namespace tunebench
