@@ -8,6 +8,9 @@
 //                             of the same numbers)
 //   BM_Dopri5Experiment       digital ZOH, dopri5 with error control (the accuracy reference)
 //   BM_ContinuousExperiment   the law evaluated inside the right-hand side, RK4
+//   BM_ArcExperiment          PaperScenario(), ArcController with the ARC.md defaults (its one
+//                             state α̂ forward-Euler-updated per sample), default SimulationOptions:
+//                             the baseline's cost next to BM_CanonicalExperiment's
 //
 // Each reports experiments/s and samples/s. Trace buffers are reused across iterations, as a
 // tuner reuses them across experiments.
@@ -20,6 +23,7 @@
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
+#include "lib/control/arc_controller.h"
 #include "lib/control/robust_controller.h"
 #include "lib/sim/experiment.h"
 #include "lib/sim/scenario.h"
@@ -79,6 +83,31 @@ void BM_ContinuousExperiment(benchmark::State& state) {
   RunLibraryExperiment(state, options);
 }
 BENCHMARK(BM_ContinuousExperiment)->Unit(benchmark::kMillisecond);
+
+// The ARC baseline (no gains) in the canonical set-up: digital ZOH, RK4 one step per sample.
+void BM_ArcExperiment(benchmark::State& state) {
+  const Scenario scenario = PaperScenario();
+  const Experiment experiment(
+      scenario,
+      std::make_shared<ArcController>(scenario.system, scenario.constraint->num_constraints(),
+                                      ArcController::Options{}),
+      SimulationOptions{});
+  const ExperimentInput input;  // ARC has no tunable gains
+  Trace trace;
+  experiment.Run(input, &trace);  // sizes the trace's buffers once, outside the timed loop
+  if (!trace.status.ok()) {
+    state.SkipWithError(("experiment failed: " + trace.status.message).c_str());
+    return;
+  }
+  for (auto _ : state) {
+    experiment.Run(input, &trace);
+    double final_y = trace.y(trace.num_samples - 1, 0);
+    benchmark::DoNotOptimize(final_y);
+    benchmark::DoNotOptimize(trace);
+  }
+  SetRateCounters(state, experiment.num_samples());
+}
+BENCHMARK(BM_ArcExperiment)->Unit(benchmark::kMillisecond);
 
 // ---------------------------------------------------------------------------------------------
 // The yardstick: the canonical experiment written out by hand for this one plant.
