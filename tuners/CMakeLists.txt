@@ -7,3 +7,8 @@ add_library(tunebench_tuners
 )
 target_include_directories(tunebench_tuners PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_tuners PUBLIC tunebench_lib PRIVATE tunebench_warnings)
+
+# Ceres least-squares baseline (tuners/ceres/, SPEC §7).
+find_package(Ceres REQUIRED)
+target_sources(tunebench_tuners PRIVATE ceres/ceres_tuner.cc)
+target_link_libraries(tunebench_tuners PUBLIC Ceres::ceres)
