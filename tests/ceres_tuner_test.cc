@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -35,10 +36,12 @@ GainVector Rho(double kp, double kd) {
 // A smooth least-squares problem in u = log(kP/50), v = log(kD/0.5) (N = 20, h = 1):
 //   y_k = cos(k) u + sin(k/2) v + 0.3 u v,   w_k = sin(k + 1) (eᵛ − 1) + 0.2 u
 // All residuals vanish at ρ* = [50, 0.5] and the Jacobian there has rank 2, so ρ* is the unique
-// minimiser near it with J* = 0. Runs with kD < diverge_below_kd end as diverged.
+// minimiser near it with J* = 0. Runs with kD < diverge_below_kd or kP > diverge_above_kp end as
+// diverged.
 class SmoothRunner final : public ExperimentRunner {
  public:
-  explicit SmoothRunner(double diverge_below_kd = 0.0) : diverge_below_kd_(diverge_below_kd) {}
+  explicit SmoothRunner(double diverge_below_kd = 0.0, double diverge_above_kp = 1e300)
+      : diverge_below_kd_(diverge_below_kd), diverge_above_kp_(diverge_above_kp) {}
   int num_samples() const override { return kN; }
   int num_outputs() const override { return 1; }
   double sample_time() const override { return 1e-3; }
@@ -52,17 +55,20 @@ class SmoothRunner final : public ExperimentRunner {
       trace->w(k, 0) = std::sin(k + 1.0) * std::expm1(v) + 0.2 * u;
     }
     trace->num_recorded = kN;
-    if (input.gains[1] < diverge_below_kd_) {
+    if (input.gains[1] < diverge_below_kd_ || input.gains[0] > diverge_above_kp_) {
+      ++diverged_;
       trace->status.outcome = ExperimentOutcome::kDiverged;
       trace->status.message = "test runner: diverged (kD below the stable range)";
       trace->y.setConstant(std::nan(""));
     }
   }
   int runs() const { return runs_; }
+  int diverged() const { return diverged_; }
 
  private:
-  double diverge_below_kd_;
+  double diverge_below_kd_, diverge_above_kp_;
   mutable std::atomic<int> runs_{0};
+  mutable std::atomic<int> diverged_{0};
 };
 
 struct Bench {
@@ -70,9 +76,10 @@ struct Bench {
   std::unique_ptr<Problem> problem;
 };
 
-Bench MakeBench(double diverge_below_kd = 0.0, int budget = 10000) {
+Bench MakeBench(double diverge_below_kd = 0.0, double diverge_above_kp = 1e300,
+                int budget = 10000) {
   Bench s;
-  s.runner = std::make_shared<SmoothRunner>(diverge_below_kd);
+  s.runner = std::make_shared<SmoothRunner>(diverge_below_kd, diverge_above_kp);
   s.problem = std::make_unique<Problem>(s.runner, kLambda, GainBox::PaperDefault(), budget);
   return s;
 }
@@ -250,26 +257,34 @@ TEST(CeresTunerTest, BudgetOfSevenStopsWithBudgetAfterSevenExperiments) {
   }
 }
 
-// kD < 0.3 diverges: from ρ0 = [40, 1.2] the first steps head towards small kD. The tuner must
+// kD < 0.3 and kP > 50 diverge: ρ* = [50, 0.5] sits on the edge of the bad region, so trial
+// points and probes near it fail while the iterates close in from ρ0 = [40, 50]. The tuner must
 // not crash, must end with a reason, and the best J must come from a completed run.
 TEST(CeresTunerTest, DivergingPartOfTheBoxDoesNotCrash) {
+  int total_diverged = 0;
   for (CeresTuner::Method method : {CeresTuner::Method::kLevenbergMarquardt,
                                     CeresTuner::Method::kDogleg}) {
     for (bool log_gains : {true, false}) {
-      Bench s = MakeBench(/*diverge_below_kd=*/0.3);
+      Bench s = MakeBench(/*diverge_below_kd=*/0.3, /*diverge_above_kp=*/50.0);
       CeresTuner::Options o;
       o.method = method;
       o.log_gains = log_gains;
       o.initial_trust_region_radius = 1e6;  // big first steps, likely into the bad region
-      const TuneSummary sum = CeresTuner(o).Tune(*s.problem, Rho(40, 1.2), ManyIterations());
+      const TuneSummary sum = CeresTuner(o).Tune(*s.problem, Rho(40, 50), ManyIterations());
       EXPECT_NE(sum.reason, StopReason::kNotRun);
       EXPECT_FALSE(sum.message.empty());
       EXPECT_EQ(sum.experiments, s.runner->runs());
       EXPECT_TRUE(std::isfinite(sum.best_J)) << sum.message;
       EXPECT_GE(sum.best_rho[1], 0.3);
       EXPECT_GE(sum.final_rho[1], 0.3);
+      EXPECT_LE(sum.best_rho[0], 50.0);
+      std::printf("[ measured ] %s log_gains=%d: %d of %d runs diverged; %s: %s\n",
+                  sum.tuner.c_str(), log_gains, s.runner->diverged(), s.runner->runs(),
+                  ToString(sum.reason).c_str(), sum.message.c_str());
+      total_diverged += s.runner->diverged();
     }
   }
+  EXPECT_GT(total_diverged, 0);  // the bad region was actually visited
   // Diverged at ρ0 itself: a failure with Ceres' message, not a crash.
   Bench s = MakeBench(/*diverge_below_kd=*/0.3);
   const TuneSummary sum = CeresTuner({}).Tune(*s.problem, Rho(40, 0.1), ManyIterations());
@@ -300,11 +315,11 @@ TEST(CeresTunerTest, SameInputsGiveIdenticalResults) {
   for (bool central : {false, true}) {
     TuneSummary a, b;
     for (TuneSummary* out : {&a, &b}) {
-      Bench s = MakeBench(/*diverge_below_kd=*/0.3);
+      Bench s = MakeBench(/*diverge_below_kd=*/0.3, /*diverge_above_kp=*/50.0);
       CeresTuner::Options o;
       o.central_differences = central;
       o.initial_trust_region_radius = 1e6;
-      *out = CeresTuner(o).Tune(*s.problem, Rho(40, 1.2), ManyIterations());
+      *out = CeresTuner(o).Tune(*s.problem, Rho(40, 50), ManyIterations());
     }
     EXPECT_EQ(a.reason, b.reason);
     EXPECT_EQ(a.message, b.message);
@@ -378,19 +393,24 @@ TEST(CeresGradientCheck, DISABLED_ForwardStepOnThePaperScenario) {
         EXPECT_TRUE(g.has_value());
         return g.value_or(GainVector::Zero(2));
       };
-      const GainVector ref3 = gradient(1e-3, true);
-      const GainVector ref4 = gradient(1e-4, true);
-      std::printf("log_gains=%d rho=[%g, %g] central ref h=1e-3: [%.9g, %.9g], h=1e-4: "
-                  "[%.9g, %.9g], rel diff %.2e\n",
-                  log_gains, rho[0], rho[1], ref3[0], ref3[1], ref4[0], ref4[1],
-                  (ref3 - ref4).norm() / ref3.norm());
+      // Reference: central differences at 1e-5 (truncation O(h²) ≈ 1e-10; checked against 1e-4
+      // and 1e-6 below). Errors: ‖·‖ relative, and the worst component relative (∂J/∂kP is
+      // ~20× smaller than ∂J/∂kD at [40, 0.1], so the norm alone hides it).
+      const GainVector ref = gradient(1e-5, true);
+      auto err = [&](const GainVector& g) {
+        return std::pair((g - ref).norm() / ref.norm(),
+                         ((g - ref).array() / ref.array()).abs().maxCoeff());
+      };
+      std::printf("log_gains=%d rho=[%g, %g] central ref h=1e-5: [%.9g, %.9g]; vs h=1e-4 %.1e, "
+                  "vs h=1e-6 %.1e\n",
+                  log_gains, rho[0], rho[1], ref[0], ref[1], err(gradient(1e-4, true)).second,
+                  err(gradient(1e-6, true)).second);
       for (int e = -8; e <= -1; ++e) {
         const double h = std::pow(10.0, e);
-        const GainVector f = gradient(h, false);
-        const GainVector c = gradient(h, true);
-        std::printf("  h=1e%d forward [%.6g, %.6g] relerr %.2e   (central relerr %.2e)\n", e,
-                    f[0], f[1], (f - ref3).norm() / ref3.norm(),
-                    (c - ref3).norm() / ref3.norm());
+        const auto [fn, fc] = err(gradient(h, false));
+        const auto [cn, cc] = err(gradient(h, true));
+        std::printf("  h=1e%d forward relerr %.1e (worst component %.1e)   central %.1e (%.1e)\n",
+                    e, fn, fc, cn, cc);
       }
     }
   }

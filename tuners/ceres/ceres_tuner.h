@@ -33,15 +33,27 @@ class CeresTuner final : public Tuner {
     Method method = Method::kLevenbergMarquardt;  // tuner.ceres.method
     // Difference step as a fraction of ρ: probe ρ_j (1 ± relative_step) (linear coordinates) or
     // log ρ_j ± relative_step (log_gains), in (0, 0.5]. Chosen by a gradient check on the
-    // paper's scenario (PaperScenario(), RobustController, default SimulationOptions,
-    // λ = 0.4489): relative error of the forward-difference gradient Jᵀe against a central
-    // difference reference (h = 1e-3 and 1e-4 agree to ~1e-6 relative),
+    // paper's scenario (PaperScenario(), RobustController, default SimulationOptions — noise
+    // off, RK4 — λ = 0.4489; test CeresGradientCheck, disabled, run by hand): error of the
+    // forward-difference ∇J = Jᵀe against central differences at h = 1e-5 (which agree with
+    // central 1e-4 and 1e-6 to ≤ 5e-6 per component). ‖·‖-relative error (worst component):
     //
-    //   step    ρ = [40, 0.1]   ρ = [40, 1.2]
-    //   1e-8     (filled in below)
+    //   step   log ρ [40, 0.1]    log ρ [40, 1.2]    ρ [40, 0.1]        ρ [40, 1.2]
+    //   1e-8   6.9e-05 (6.9e-05)  1.3e-06 (1.3e-06)  6.9e-05 (6.9e-05)  1.3e-06 (1.3e-06)
+    //   1e-7   3.5e-07 (3.6e-06)  7.8e-07 (2.6e-06)  2.0e-07 (3.5e-06)  2.8e-07 (1.8e-06)
+    //   1e-6   1.9e-06 (3.5e-05)  5.3e-07 (2.1e-05)  1.8e-06 (3.5e-05)  5.2e-07 (2.0e-05)
+    //   1e-5   1.8e-05 (3.5e-04)  5.6e-06 (2.1e-04)  1.8e-05 (3.5e-04)  5.1e-06 (2.0e-04)
+    //   1e-4   1.8e-04 (3.5e-03)  5.6e-05 (2.1e-03)  1.8e-04 (3.5e-03)  5.1e-05 (2.0e-03)
+    //   1e-3   1.8e-03 (3.6e-02)  5.6e-04 (2.1e-02)  1.8e-03 (3.5e-02)  5.1e-04 (2.0e-02)
+    //   1e-2   2.0e-02 (4.0e-01)  5.5e-03 (2.1e-01)  2.0e-02 (3.9e-01)  5.0e-03 (2.0e-01)
+    //   1e-1   7.0e-02 (1.2e+00)  4.8e-02 (1.7e+00)  6.0e-02 (1.1e+00)  4.0e-02 (1.5e+00)
     //
-    // MEASUREMENT_TABLE
-    double relative_step = 1e-4;
+    // 1e-7 is best (worst component ≤ 3.6e-6 at both points, both coordinates): the noise-free
+    // simulation is smooth to ~1e-13 in J, so truncation (∝ h) dominates down to 1e-7 and
+    // rounding only below. Ceres' own 1e-6 is 10× worse here, not "far below the noise". Central
+    // differences are best at ~1e-6 (≤ 1.2e-7). With measurement noise on (NoiseOptions), every
+    // experiment draws a new stream and the error grows like σ/h: re-run the check and raise it.
+    double relative_step = 1e-7;
     bool central_differences = false;  // true: 1 + 4 experiments per Jacobian instead of 1 + 2
     // Optimise over θ = log ρ (bounds log of the box): the box spans decades (kD ∈ [0.01, 100])
     // and a relative step is then a fixed step in θ. false: over ρ with the box as bounds.
