@@ -5,11 +5,13 @@ add_library(tunebench_experiments
   io/figures.cc
   io/manifest.cc
   io/trace_csv.cc
+  commands/compare.cc
   commands/compare_controllers.cc
   commands/reproduce.cc
   commands/simulate.cc
   commands/tuners.cc
   studies/compare_controllers.cc
+  studies/compare_tuners.cc
   studies/landscape.cc
   studies/reproduce.cc
   tuner_registry.cc

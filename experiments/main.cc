@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   tunebench::RegisterSimulateCommand(app, &exit_code);
   tunebench::RegisterCompareControllersCommand(app, &exit_code);
   tunebench::RegisterTunersCommand(app, &exit_code);
+  tunebench::RegisterCompareCommand(app, &exit_code);
+  tunebench::RegisterLandscapeCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -16,5 +16,7 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code);
 void RegisterReproduceCommand(CLI::App& app, int* exit_code);
 void RegisterCompareControllersCommand(CLI::App& app, int* exit_code);
 void RegisterTunersCommand(CLI::App& app, int* exit_code);
+void RegisterCompareCommand(CLI::App& app, int* exit_code);
+void RegisterLandscapeCommand(CLI::App& app, int* exit_code);
 
 }  // namespace tunebench

@@ -27,8 +27,9 @@ struct CompareFlags {
 
 int RunCompare(const CompareFlags& flags) {
   const Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
-  GainVector rho0(2), tuned(2);
-  rho0 << config.tuner.initial_gains[0], config.tuner.initial_gains[1];
+  const GainVector rho0 = BuildInitialGains(config);
+  GainVector tuned;
+  tuned.resize(2);
   std::string tuned_how;
   if (flags.kp.has_value() != flags.kd.has_value()) {
     throw ConfigError("--kp and --kd go together: give both, or neither to tune by IFT");
@@ -42,11 +43,7 @@ int RunCompare(const CompareFlags& flags) {
     const Scenario scenario = BuildScenario(config);
     auto e = std::make_shared<const Experiment>(
         scenario, std::make_shared<RobustController>(scenario.system), BuildSimulationOptions(config));
-    GainBox box;
-    box.lower = GainVector(2);
-    box.upper = GainVector(2);
-    box.lower << config.tuner.box_kp[0], config.tuner.box_kd[0];
-    box.upper << config.tuner.box_kp[1], config.tuner.box_kd[1];
+    const GainBox box = BuildGainBox(config);
     Problem problem(MakeSimulatedRunner(e), lambda.value, box, config.tuner.budget);
     TuneOptions options;
     options.max_iterations = 8;

@@ -115,6 +115,18 @@ class TomlReader {
       value->push_back(*v);
     }
   }
+  void Field(std::string_view key, std::vector<std::string>* value, std::string_view) {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    const auto* array = node->as_array();
+    if (array == nullptr) WrongType(key, *node, "an array of strings");
+    value->clear();
+    for (const toml::node& element : *array) {
+      const auto* s = element.as_string();
+      if (s == nullptr) WrongType(key, *node, "an array of strings");
+      value->push_back(s->get());
+    }
+  }
   void Field(std::string_view key, LambdaSetting* value, std::string_view) {
     const toml::node* node = Find(key);
     if (node == nullptr) return;
@@ -200,6 +212,11 @@ class TomlWriter {
   void Field(std::string_view key, const std::vector<double>* v, std::string_view doc) {
     std::vector<std::string> items;
     for (double x : *v) items.push_back(Number(x));
+    Line(key, fmt::format("[{}]", fmt::join(items, ", ")), doc);
+  }
+  void Field(std::string_view key, const std::vector<std::string>* v, std::string_view doc) {
+    std::vector<std::string> items;
+    for (const std::string& x : *v) items.push_back(Quote(x));
     Line(key, fmt::format("[{}]", fmt::join(items, ", ")), doc);
   }
   void Field(std::string_view key, const LambdaSetting* v, std::string_view doc) {
@@ -394,6 +411,30 @@ void Validate(const Config& c) {
   RequireOneOf("tuner.ift.gradient", t.ift.gradient, {"corrected", "paper"});
   RequireOneOf("tuner.ift.third_experiment", t.ift.third_experiment, {"auto", "always", "never"});
 
+  const auto& cmp = c.compare;
+  if (cmp.repetitions < 1) Fail("compare.repetitions", std::to_string(cmp.repetitions), "an integer >= 1");
+  if (cmp.budget < 1) Fail("compare.budget", std::to_string(cmp.budget), "an integer >= 1");
+  if (cmp.grid_points < 3) Fail("compare.grid_points", std::to_string(cmp.grid_points), "an integer >= 3");
+  for (const auto& [key, box] : {std::pair{"compare.start_box_kp", &cmp.start_box_kp},
+                                 std::pair{"compare.start_box_kd", &cmp.start_box_kd}}) {
+    RequireFiniteVector(key, *box, 2);
+    if (!((*box)[0] > 0 && (*box)[0] <= (*box)[1])) {
+      Fail(key, fmt::format("[{}]", fmt::join(*box, ", ")), "[lower, upper] with 0 < lower <= upper");
+    }
+  }
+  if (!(cmp.start_box_kp[0] >= t.box_kp[0] && cmp.start_box_kp[1] <= t.box_kp[1] &&
+        cmp.start_box_kd[0] >= t.box_kd[0] && cmp.start_box_kd[1] <= t.box_kd[1])) {
+    Fail("compare.start_box_kp", fmt::format("[{}]", fmt::join(cmp.start_box_kp, ", ")),
+         "start boxes inside tuner.box_kp / tuner.box_kd");
+  }
+  RequireNonNegative("compare.noise_fraction", cmp.noise_fraction);
+  if (cmp.targets.empty()) Fail("compare.targets", "[]", "at least one target");
+  for (double g : cmp.targets) RequirePositive("compare.targets", g);
+  if (cmp.budgets.empty()) Fail("compare.budgets", "[]", "at least one budget");
+  for (double b : cmp.budgets) {
+    if (!(b >= 1 && b == std::floor(b))) Fail("compare.budgets", Repr(b), "integers >= 1");
+  }
+
   if (!c.cost.lambda.calibrated) RequireNonNegative("cost.lambda", c.cost.lambda.value);
   RequirePositive("cost.calibration_target", c.cost.calibration_target);
   RequireFiniteVector("cost.calibration_gains", c.cost.calibration_gains, 2);
@@ -490,6 +531,24 @@ GainVector BuildGains(const Config& config, const Controller& controller) {
   GainVector gains(controller.num_gains());
   if (controller.num_gains() == 2) gains << config.controller.kp, config.controller.kd;
   return gains;
+}
+
+GainBox BuildGainBox(const Config& config) {
+  Validate(config);
+  GainBox box;
+  box.lower.resize(2);
+  box.upper.resize(2);
+  box.lower << config.tuner.box_kp[0], config.tuner.box_kd[0];
+  box.upper << config.tuner.box_kp[1], config.tuner.box_kd[1];
+  return box;
+}
+
+GainVector BuildInitialGains(const Config& config) {
+  Validate(config);
+  GainVector rho0;
+  rho0.resize(2);
+  rho0 << config.tuner.initial_gains[0], config.tuner.initial_gains[1];
+  return rho0;
 }
 
 LambdaChoice ResolveLambda(const Config& config) {

@@ -15,6 +15,7 @@
 #include "lib/control/controller.h"
 #include "lib/sim/experiment.h"
 #include "lib/sim/scenario.h"
+#include "tuners/problem.h"
 
 namespace tunebench {
 
@@ -52,6 +53,19 @@ struct Config {
       std::string third_experiment = "auto";
     } ift;
   } tuner;
+
+  struct Compare {  // `tunebench compare`: tuners × repetitions on one budget
+    std::vector<std::string> tuners;  // empty: every registered tuner
+    int repetitions = 15;
+    int budget = 300;
+    std::vector<double> start_box_kp = {20.0, 80.0};  // ρ0 log-uniform in this box
+    std::vector<double> start_box_kd = {0.05, 0.2};
+    std::uint64_t seed = 0;
+    double noise_fraction = 0.05;  // --noise: σ = this × RMS(y) at the paper's ρ0
+    std::vector<double> targets = {1e-1, 1e-2, 1e-3};
+    std::vector<double> budgets = {10, 30, 100, 300};
+    int grid_points = 60;
+  } compare;
 
   struct Scenario {
     std::string system = "two_link";
@@ -180,6 +194,20 @@ void VisitConfig(Visitor& v, Config& c) {
           "J at calibration_gains that the calibrated λ reproduces (the paper's 2.52)");
   v.Field("cost.calibration_gains", &c.cost.calibration_gains, "[kP, kD] of the calibration");
 
+  auto& cmp = c.compare;
+  v.Section("compare", "`tunebench compare`: tuners × repetitions × budget (SPEC §7).");
+  v.Field("compare.tuners", &cmp.tuners, "tuner names; [] = every registered tuner");
+  v.Field("compare.repetitions", &cmp.repetitions, "repetitions per tuner, >= 1");
+  v.Field("compare.budget", &cmp.budget, "experiments per run, >= 1");
+  v.Field("compare.start_box_kp", &cmp.start_box_kp, "ρ0's kP is log-uniform in [lo, hi]");
+  v.Field("compare.start_box_kd", &cmp.start_box_kd, "ρ0's kD is log-uniform in [lo, hi]");
+  v.Field("compare.seed", &cmp.seed, "repetition r uses streams of (seed, r)");
+  v.Field("compare.noise_fraction", &cmp.noise_fraction,
+          "with --noise: σ1 = σ2 = noise_fraction × RMS(y) at tuner.initial_gains");
+  v.Field("compare.targets", &cmp.targets, "normalised-gap targets of the fixed-target view");
+  v.Field("compare.budgets", &cmp.budgets, "budgets of the fixed-budget view");
+  v.Field("compare.grid_points", &cmp.grid_points, "ground-truth grid points per axis, >= 3");
+
   auto& t = c.tuner;
   v.Section("tuner", "The tuner and what it may spend (SPEC §6–7).");
   v.Field("tuner.kind", &t.kind, "tuner name from the registry: `tunebench tuners` lists them");
@@ -221,6 +249,9 @@ SimulationOptions BuildSimulationOptions(const Config& config);
 std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario);
 std::shared_ptr<const Controller> BuildArcController(const Config& config, const Scenario& scenario);
 GainVector BuildGains(const Config& config, const Controller& controller);
+// tuner.box_kp × tuner.box_kd and tuner.initial_gains.
+GainBox BuildGainBox(const Config& config);
+GainVector BuildInitialGains(const Config& config);
 
 // λ of the criterion: the configured number, or the calibrated value (one experiment at
 // cost.calibration_gains with the configured scenario and simulation, robust controller).

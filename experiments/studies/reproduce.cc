@@ -48,16 +48,14 @@ IftRun RunIft(const Config& base, std::shared_ptr<const ExperimentRunner> runner
   Config config = base;
   config.tuner.ift.step_a = a;
   config.tuner.ift.step_p = p;
-  GainBox box;
-  box.lower = Gains(config.tuner.box_kp[0], config.tuner.box_kd[0]);
-  box.upper = Gains(config.tuner.box_kp[1], config.tuner.box_kd[1]);
+  const GainBox box = BuildGainBox(config);
   Problem problem(std::move(runner), lambda, box, config.tuner.budget);
   problem.set_noisy(config.noise.sigma_y > 0 || config.noise.sigma_ydot > 0);
   auto tuner = TunerRegistry::Global().Create("ift", config);
   TuneOptions options;
   options.max_iterations = iterations;
   options.budget = config.tuner.budget;
-  IftRun run{tuner->Tune(problem, Gains(config.tuner.initial_gains[0], config.tuner.initial_gains[1]),
+  IftRun run{tuner->Tune(problem, BuildInitialGains(config),
                          options),
              a, p};
   return run;
@@ -110,7 +108,7 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
       scenario, std::make_shared<RobustController>(scenario.system), sim);
   auto runner = MakeSimulatedRunner(experiment);
   const int N = experiment->num_samples();
-  const GainVector rho0 = Gains(config.tuner.initial_gains[0], config.tuner.initial_gains[1]);
+  const GainVector rho0 = BuildInitialGains(config);
 
   // Step size a: the configured default, or the scan that chose it.
   double a = config.tuner.ift.step_a;
@@ -170,9 +168,7 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
   // Ground truth and gradient checks.
   std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {} threads\n",
                            options.grid_points, options.grid_points, threads);
-  GainBox box;
-  box.lower = Gains(config.tuner.box_kp[0], config.tuner.box_kd[0]);
-  box.upper = Gains(config.tuner.box_kp[1], config.tuner.box_kd[1]);
+  const GainBox box = BuildGainBox(config);
   const Landscape land = ComputeLandscape(*runner, lambda.value, box, options.grid_points, threads);
   WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) {
     s << "kp,kd,J\n";

@@ -48,6 +48,14 @@ ArcController::ArcController(std::shared_ptr<const MechanicalSystem> system, int
                                             num_constraints, kMaxConstraints));
   }
   if (!options_.IsValid(num_constraints, &error)) throw std::invalid_argument(error);
+  const MechanicalSystem& sys = uk_.system();
+  constant_actuation_ = sys.actuation_is_constant();
+  if (constant_actuation_) {
+    const int n = sys.num_positions();
+    sys.Actuation(0.0, PositionVector::Zero(n), &B_);
+    B_pinv_ = Eigen::CompleteOrthogonalDecomposition<InputMatrix>(B_).pseudoInverse();
+    identity_actuation_ = B_.rows() == B_.cols() && B_ == InputMatrix::Identity(n, n);
+  }
   if (options_.P.size() == 0) {
     P_ = BoundedMatrix<kMaxConstraints, kMaxConstraints>::Identity(num_constraints, num_constraints);
   } else {
@@ -66,7 +74,6 @@ bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
   UdwadiaKalabaTerms terms;
   if (!uk_.Compute(in.t, in.q, in.qdot, in.constraint, &terms, error)) return false;
   const MechanicalSystem& system = uk_.system();
-  const int n = static_cast<int>(in.q.size());
   const double alpha = in.state[0];
 
   // v = Aᵀ P β with the measured first-order error β = ydot.
@@ -80,18 +87,25 @@ bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
   // p2 + p3 = −M̄ (κ v + γ Π μ)
   const PositionVector feedback = -(terms.M * (options_.kappa * v + gamma * pi * mu));
 
-  InputMatrix B;
-  system.Actuation(in.t, in.q, &B);
-  const Eigen::CompleteOrthogonalDecomposition<InputMatrix> cod(B);
   out->mu1 = terms.mu1;
-  out->mu2 = cod.solve(feedback);  // B⁺ (p2 + p3): the least-squares solution is B⁺ x
-  out->tau = out->mu1 + out->mu2;
   MassMatrix M_inv;
   InvertSymmetricPositiveDefinite(terms.M, &M_inv);
-  out->w = in.constraint.A * (M_inv * (B * out->mu2));
+  if (identity_actuation_) {
+    out->mu2 = feedback;
+    out->w = in.constraint.A * (M_inv * out->mu2);
+  } else if (constant_actuation_) {
+    out->mu2.noalias() = B_pinv_ * feedback;  // B⁺ (p2 + p3)
+    out->w = in.constraint.A * (M_inv * (B_ * out->mu2));
+  } else {
+    InputMatrix B;
+    system.Actuation(in.t, in.q, &B);
+    const Eigen::CompleteOrthogonalDecomposition<InputMatrix> cod(B);
+    out->mu2 = cod.solve(feedback);  // the minimum-norm least-squares solution is B⁺ x
+    out->w = in.constraint.A * (M_inv * (B * out->mu2));
+  }
+  out->tau = out->mu1 + out->mu2;
   out->state_derivative.resize(1);
   out->state_derivative[0] = options_.k1 * pi_hat * v.norm() - options_.k2 * alpha;
-  (void)n;
   return true;
 }
 

@@ -59,6 +59,11 @@ class ArcController final : public Controller {
   UdwadiaKalaba uk_;
   Options options_;
   BoundedMatrix<kMaxConstraints, kMaxConstraints> P_;
+  // For a constant B (factored once): B, B⁺, and whether B = I (then B⁺ x = x).
+  bool constant_actuation_ = false;
+  bool identity_actuation_ = false;
+  InputMatrix B_;
+  BoundedMatrix<kMaxInputs, kMaxPositions> B_pinv_;
 };
 
 }  // namespace tunebench

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Figures of `tunebench compare` and `tunebench landscape` from their CSVs.
+
+    python3 notebooks-data/plot_compare.py notebooks-data/results/compare
+
+Draws whatever the folder holds: convergence curves (median gap and IQR band per tuner) and the
+ECDF of experiments-to-target (compare), and the heat map of J over the gain box with the best
+point of each run overlaid (landscape; runs.csv when present).
+"""
+import os
+import sys
+import tempfile
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+
+def save(fig, path):
+    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
+    os.close(fd)
+    fig.savefig(tmp, dpi=130, bbox_inches="tight")
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+    plt.close(fig)
+
+
+def convergence(folder):
+    curves = pd.read_csv(os.path.join(folder, "curves.csv"))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for tuner, g in curves.groupby("tuner", sort=False):
+        q = g.groupby("experiments")["gap"].quantile([0.25, 0.5, 0.75]).unstack()
+        q = q.clip(lower=1e-8)
+        line, = ax.plot(q.index, q[0.5], label=tuner, lw=1.3)
+        ax.fill_between(q.index, q[0.25], q[0.75], color=line.get_color(), alpha=0.15)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("experiments")
+    ax.set_ylabel("normalised gap (J − J*)/(J0 − J*) of the best J")
+    ax.set_title("Convergence: median and interquartile band")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(folder, "convergence.png"))
+
+
+def ecdf(folder):
+    data = pd.read_csv(os.path.join(folder, "ecdf.csv"))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for tuner, g in data.groupby("tuner", sort=False):
+        ax.step(g["experiments"], g["fraction"], where="post", label=tuner)
+    ax.set_xscale("log")
+    ax.set_xlabel("experiments")
+    ax.set_ylabel("fraction of (run, target) pairs reached")
+    ax.set_ylim(0, 1.02)
+    ax.set_title("ECDF of experiments to target (all targets, all repetitions)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(folder, "ecdf.png"))
+
+
+def heatmap(folder):
+    land = pd.read_csv(os.path.join(folder, "landscape.csv"))
+    kp = np.sort(land["kp"].unique())
+    kd = np.sort(land["kd"].unique())
+    J = land.pivot(index="kd", columns="kp", values="J").loc[kd, kp].to_numpy()
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    mesh = ax.pcolormesh(kp, kd, np.log10(np.where(np.isfinite(J), J, np.nan)), shading="auto",
+                         cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="log10 J")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("k_P")
+    ax.set_ylabel("k_D")
+    ax.set_title("J over the gain box")
+    runs_csv = os.path.join(folder, "runs.csv")
+    if os.path.exists(runs_csv):
+        runs = pd.read_csv(runs_csv)
+        for tuner, g in runs.groupby("tuner", sort=False):
+            ax.scatter(g["best_kp"], g["best_kd"], s=12, label=f"{tuner} (best)")
+        ax.legend(fontsize=7, loc="upper left")
+    save(fig, os.path.join(folder, "landscape.png"))
+
+
+def main(folder):
+    if os.path.exists(os.path.join(folder, "curves.csv")):
+        convergence(folder)
+    if os.path.exists(os.path.join(folder, "ecdf.csv")):
+        ecdf(folder)
+    if os.path.exists(os.path.join(folder, "landscape.csv")):
+        heatmap(folder)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(sys.argv[1])
