@@ -1,0 +1,300 @@
+#include "tuners/nlopt/nlopt_tuner.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlopt.hpp>
+
+namespace tunebench {
+namespace {
+
+struct AlgorithmEntry {
+  const char* name;
+  nlopt::algorithm algorithm;
+  bool stochastic;  // draws from NLopt's global RNG
+};
+
+constexpr std::array<AlgorithmEntry, 6> kAlgorithms = {{
+    {"LN_BOBYQA", nlopt::LN_BOBYQA, false},
+    {"LN_COBYLA", nlopt::LN_COBYLA, false},
+    {"LN_NELDERMEAD", nlopt::LN_NELDERMEAD, false},
+    {"LN_SBPLX", nlopt::LN_SBPLX, false},
+    {"GN_DIRECT_L", nlopt::GN_DIRECT_L, false},
+    {"GN_CRS2_LM", nlopt::GN_CRS2_LM, true},
+}};
+
+std::string Upper(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  return s;
+}
+std::string Lower(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
+}
+
+const AlgorithmEntry* FindAlgorithm(const std::string& name) {
+  const std::string upper = Upper(name);
+  for (const AlgorithmEntry& e : kAlgorithms) {
+    if (upper == e.name) return &e;
+  }
+  return nullptr;
+}
+
+// NLopt's RNG is one per process (at best per thread, depending on how it was built); holding
+// this for the whole of a stochastic run keeps srand(seed) → optimise reproducible.
+std::mutex& StochasticMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+// Before any finite J is seen there is nothing to scale a penalty by; 1e10 is far above any J of
+// SPEC §5 for gains in the default box.
+constexpr double kPenaltyBeforeFiniteJ = 1e10;
+constexpr double kPenaltyFactor = 10.0;
+
+// The objective's state: the one place where an NLopt evaluation becomes a counted experiment.
+struct Evaluator {
+  enum class Stop { kNone, kBudget, kCallback, kError };
+
+  Problem* problem = nullptr;
+  nlopt::opt* opt = nullptr;
+  // Tuner::ReportIteration bound to this run (it is protected, so DoTune binds it).
+  std::function<bool(const IterationInfo&)> report;
+  bool log_gains = true;
+
+  Trace trace;
+  GainVector last_rho;
+  int evaluations = 0;
+  double worst_finite_J = -std::numeric_limits<double>::infinity();
+  Stop stop = Stop::kNone;
+  std::string error;  // what() of an exception caught inside the objective
+
+  // ρ for an NLopt point; projected because exp(log ub) may round just above ub.
+  GainVector ToRho(const double* x) const {
+    GainVector rho(problem->box().size());
+    for (int i = 0; i < rho.size(); ++i) rho[i] = log_gains ? std::exp(x[i]) : x[i];
+    return problem->box().Project(rho);
+  }
+
+  // What NLopt gets for a failed experiment: worse than every point measured so far.
+  double Penalty() const {
+    return std::isfinite(worst_finite_J) ? kPenaltyFactor * std::max(worst_finite_J, 0.0) +
+                                               std::numeric_limits<double>::min()
+                                         : kPenaltyBeforeFiniteJ;
+  }
+
+  double Evaluate(const double* x) {
+    // NLopt may still ask once after a force_stop; never run (or count) another experiment.
+    if (stop != Stop::kNone) return Penalty();
+    try {
+      const GainVector rho = ToRho(x);
+      if (!problem->Run(rho, &trace)) {
+        stop = Stop::kBudget;
+        opt->force_stop();
+        return Penalty();
+      }
+      ++evaluations;
+      const double J = problem->Cost(trace);
+      IterationInfo info;
+      info.iteration = evaluations;
+      info.experiments = problem->experiments_used();
+      info.rho = rho;
+      info.J = J;
+      info.parts = problem->Parts(trace);
+      if (evaluations > 1) info.step = rho - last_rho;
+      last_rho = rho;
+      double value;
+      if (std::isfinite(J)) {
+        worst_finite_J = std::max(worst_finite_J, J);
+        value = J;
+      } else {
+        value = Penalty();
+      }
+      if (report(info)) {
+        stop = Stop::kCallback;
+        opt->force_stop();
+      }
+      return value;
+    } catch (const std::exception& e) {
+      // Thrown through NLopt's C code this would come out as a bare "nlopt failure".
+      stop = Stop::kError;
+      error = e.what();
+      opt->force_stop();
+      return Penalty();
+    }
+  }
+};
+
+double Objective(unsigned /*n*/, const double* x, double* /*grad: derivative-free*/,
+                 void* data) {
+  return static_cast<Evaluator*>(data)->Evaluate(x);
+}
+
+}  // namespace
+
+bool NloptTuner::Options::IsValid(std::string* error) const {
+  if (FindAlgorithm(algorithm) == nullptr) {
+    std::vector<std::string> names;
+    for (const AlgorithmEntry& e : kAlgorithms) names.emplace_back(e.name);
+    *error = fmt::format("tuner.nlopt.algorithm = \"{}\" is invalid: expected one of {}",
+                         algorithm, fmt::join(names, ", "));
+    return false;
+  }
+  if (!(std::isfinite(initial_step) && initial_step > 0 && initial_step <= 1)) {
+    *error = fmt::format("tuner.nlopt.initial_step = {} is invalid: expected a number in (0, 1]",
+                         initial_step);
+    return false;
+  }
+  if (!(std::isfinite(xtol_rel) && xtol_rel >= 0)) {
+    *error = fmt::format("tuner.nlopt.xtol_rel = {} is invalid: expected a finite number >= 0",
+                         xtol_rel);
+    return false;
+  }
+  if (!(std::isfinite(ftol_rel) && ftol_rel >= 0)) {
+    *error = fmt::format("tuner.nlopt.ftol_rel = {} is invalid: expected a finite number >= 0",
+                         ftol_rel);
+    return false;
+  }
+  return true;
+}
+
+NloptTuner::NloptTuner(const Options& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+  options_.algorithm = Upper(options_.algorithm);
+}
+
+std::string NloptTuner::name() const { return "nlopt-" + Lower(options_.algorithm); }
+
+void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                        TuneSummary* summary) {
+  const AlgorithmEntry& algo = *FindAlgorithm(options_.algorithm);
+  const GainBox& box = problem.box();
+  const int n = box.size();
+  const bool log = options_.log_gains;
+
+  std::vector<double> lb(n), ub(n), x(n), step(n);
+  for (int i = 0; i < n; ++i) {
+    lb[i] = log ? std::log(box.lower[i]) : box.lower[i];
+    ub[i] = log ? std::log(box.upper[i]) : box.upper[i];
+    x[i] = std::clamp(log ? std::log(rho0[i]) : rho0[i], lb[i], ub[i]);
+    step[i] = options_.initial_step * (ub[i] - lb[i]);
+  }
+
+  nlopt::opt opt(algo.algorithm, static_cast<unsigned>(n));
+  Evaluator evaluator;
+  evaluator.problem = &problem;
+  evaluator.report = [&](const IterationInfo& info) {
+    return ReportIteration(options, info, summary);
+  };
+  evaluator.opt = &opt;
+  evaluator.log_gains = log;
+
+  opt.set_lower_bounds(lb);
+  opt.set_upper_bounds(ub);
+  opt.set_min_objective(Objective, &evaluator);
+  opt.set_initial_step(step);
+  opt.set_xtol_rel(options_.xtol_rel);
+  opt.set_ftol_rel(options_.ftol_rel);
+  opt.set_maxeval(options.budget);  // a second cap; the Problem's refusal is the first
+
+  std::unique_lock<std::mutex> lock(StochasticMutex(), std::defer_lock);
+  if (algo.stochastic) {
+    lock.lock();
+    nlopt::srand(static_cast<unsigned long>(options.seed));
+  }
+
+  using Stop = Evaluator::Stop;
+  StopReason reason = StopReason::kFailure;
+  std::string message;
+  nlopt::result result = nlopt::FAILURE;
+  bool returned = false;
+  try {
+    double f = 0.0;
+    result = opt.optimize(x, f);
+    returned = true;
+  } catch (const nlopt::roundoff_limited&) {
+    // Benign on smooth ends: the algorithm cannot make progress at machine precision.
+    reason = StopReason::kConverged;
+    message = "NLopt stopped roundoff-limited (no further progress at machine precision); the "
+              "best point is kept";
+  } catch (const nlopt::forced_stop&) {
+    // Handled below from evaluator.stop.
+  } catch (const std::exception& e) {
+    reason = StopReason::kFailure;
+    message = fmt::format("NLopt {} failed: {}", algo.name, e.what());
+  }
+  if (lock.owns_lock()) lock.unlock();
+
+  // Our own stops first: NLopt knows them only as "forced stop".
+  switch (evaluator.stop) {
+    case Stop::kBudget:
+      reason = StopReason::kBudget;
+      message = fmt::format("the budget of {} experiments is spent", problem.budget());
+      break;
+    case Stop::kCallback:
+      reason = StopReason::kCallback;
+      message = fmt::format("a callback stopped the run at evaluation {}", evaluator.evaluations);
+      break;
+    case Stop::kError:
+      reason = StopReason::kFailure;
+      message = fmt::format("NLopt {}: the objective failed at evaluation {}: {}", algo.name,
+                            evaluator.evaluations + 1, evaluator.error);
+      break;
+    case Stop::kNone:
+      if (returned) {
+        switch (result) {
+          case nlopt::SUCCESS:
+            reason = StopReason::kConverged;
+            message = "NLopt reported success";
+            break;
+          case nlopt::STOPVAL_REACHED:
+            reason = StopReason::kConverged;
+            message = "NLopt reached the stop value";
+            break;
+          case nlopt::FTOL_REACHED:
+            reason = StopReason::kConverged;
+            message = fmt::format("NLopt: relative change of J below ftol_rel = {}",
+                                  options_.ftol_rel);
+            break;
+          case nlopt::XTOL_REACHED:
+            reason = StopReason::kStepTolerance;
+            message = fmt::format("NLopt: relative step below xtol_rel = {} ({} coordinates)",
+                                  options_.xtol_rel, log ? "log-gain" : "gain");
+            break;
+          case nlopt::MAXEVAL_REACHED:
+            reason = StopReason::kBudget;
+            message = fmt::format("NLopt reached maxeval = budget = {}", options.budget);
+            break;
+          case nlopt::MAXTIME_REACHED:
+            reason = StopReason::kBudget;
+            message = "NLopt reached its time limit";
+            break;
+          default:
+            reason = StopReason::kFailure;
+            message = fmt::format("NLopt returned result code {}", static_cast<int>(result));
+            break;
+        }
+      } else if (message.empty()) {
+        reason = StopReason::kFailure;
+        message = fmt::format("NLopt {} was forced to stop for no reason of ours", algo.name);
+      }
+      break;
+  }
+
+  summary->reason = reason;
+  summary->message = message;
+  // The Problem's best, not NLopt's x: COBYLA (and a forced stop) return the last point.
+  summary->final_rho = problem.best_rho().allFinite() ? problem.best_rho()
+                                                      : evaluator.ToRho(x.data());
+}
+
+}  // namespace tunebench

@@ -1,0 +1,66 @@
+#include "tuners/random_search/random_search_tuner.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "lib/core/random.h"
+
+namespace tunebench {
+namespace {
+
+constexpr std::uint64_t kSampleStream = 0x524e'4453;  // "RNDS": not shared with other tuners
+
+}  // namespace
+
+bool RandomSearchTuner::Options::IsValid(std::string* /*error*/) const { return true; }
+
+RandomSearchTuner::RandomSearchTuner(const Options& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
+                               const TuneOptions& options, TuneSummary* summary) {
+  const GainBox& box = problem.box();
+  const int n = box.size();
+  const GainVector lo = box.lower.array().log().matrix();
+  const GainVector width = box.upper.array().log().matrix() - lo;
+  Random rng(StreamSeed(options.seed, kSampleStream));
+
+  Trace trace;
+  GainVector last_rho;
+  for (int i = 0;; ++i) {
+    GainVector rho(n);
+    if (i == 0 && options_.include_initial) {
+      rho = rho0;
+    } else {
+      for (int j = 0; j < n; ++j) rho[j] = std::exp(lo[j] + width[j] * rng.Uniform());
+      rho = box.Project(rho);  // exp(log ub) may round just above ub
+    }
+    if (!problem.Run(rho, &trace)) {
+      summary->reason = StopReason::kBudget;
+      summary->message = fmt::format("the budget of {} experiments is spent after {} samples",
+                                     problem.budget(), i);
+      break;
+    }
+    IterationInfo info;
+    info.iteration = i;
+    info.experiments = problem.experiments_used();
+    info.rho = rho;
+    info.J = problem.Cost(trace);
+    info.parts = problem.Parts(trace);
+    if (i > 0) info.step = rho - last_rho;
+    last_rho = rho;
+    if (ReportIteration(options, info, summary)) {
+      summary->reason = StopReason::kCallback;
+      summary->message = fmt::format("a callback stopped the run at sample {}", i);
+      break;
+    }
+  }
+  // A random sample is not an iterate; the best one is where this search "ends".
+  summary->final_rho = problem.best_rho().allFinite() ? problem.best_rho() : rho0;
+}
+
+}  // namespace tunebench
