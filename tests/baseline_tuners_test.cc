@@ -10,6 +10,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/Core>
@@ -283,6 +284,25 @@ TEST(BaselineTuners, SameSeedSameSummary) {
     const TuneSummary a = RunOn(*tuner, runner, 60, 11);
     const TuneSummary b = RunOn(*tuner, runner, 60, 12);
     EXPECT_NE(a.trace.back().rho, b.trace.back().rho) << tuner->name();
+  }
+}
+
+// NLopt's RNG is process-global; the tuner's mutex keeps concurrent CRS runs reproducible.
+TEST(BaselineTuners, ConcurrentCrsRunsMatchSequentialOnes) {
+  auto runner = std::make_shared<QuadraticRunner>();
+  auto tuner = MakeNlopt("GN_CRS2_LM");
+  const TuneSummary reference_a = RunOn(*tuner, runner, 200, 21);
+  const TuneSummary reference_b = RunOn(*tuner, runner, 200, 22);
+  std::vector<TuneSummary> results(8);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < results.size(); ++i) {
+    threads.emplace_back([&, i] { results[i] = RunOn(*tuner, runner, 200, i % 2 ? 22 : 21); });
+  }
+  for (std::thread& t : threads) t.join();
+  for (size_t i = 0; i < results.size(); ++i) {
+    const TuneSummary& reference = i % 2 ? reference_b : reference_a;
+    EXPECT_EQ(results[i].best_rho, reference.best_rho) << "run " << i;
+    EXPECT_EQ(results[i].trace.size(), reference.trace.size()) << "run " << i;
   }
 }
 
