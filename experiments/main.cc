@@ -2,11 +2,15 @@
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#include <glog/logging.h>
 
 #include "experiments/commands/commands.h"
 #include "experiments/config/config.h"
 
 int main(int argc, char** argv) {
+  // Ceres logs its own termination lines through glog; tunebench reports every stop reason itself.
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_minloglevel = google::GLOG_FATAL;
   CLI::App app{
       "tunebench — compare controller tuners on closed-loop experiments.\n"
       "Reproduces 'Iterative feedback tuning for optimal repetitive constraint-following control "

@@ -53,5 +53,21 @@ check "diverged run exits 1" test $? -eq 1
 check "diverged run reports its time" grep -q '"message":"diverged at t = ' "$WORK/div.json"
 check "diverged J is null, not NaN" grep -q '"J":null' "$WORK/div.json"
 
+# compare: same results on 1 and 2 threads; a tiny grid keeps it fast.
+printf '[compare]\ngrid_points = 5\n' > "$WORK/cmp.toml"
+for n in 1 2; do
+  "$BIN" compare --config "$WORK/cmp.toml" --tuners random,nlopt-ln_bobyqa,ift --repetitions 2 \
+    --budget 12 --threads $n --no-figures --out "$WORK/cmp$n" > /dev/null 2>&1
+  check "compare on $n threads exits 0" test $? -eq 0
+done
+for f in curves.csv fixed_budget.csv fixed_target.csv ecdf.csv; do
+  check "compare $f identical on 1 and 2 threads" cmp -s "$WORK/cmp1/$f" "$WORK/cmp2/$f"
+done
+check "compare summary written" grep -q "Fixed target" "$WORK/cmp1/SUMMARY.md"
+"$BIN" compare --tuners nosuch --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
+check "unknown tuner: exit 2" test $? -eq 2
+check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"
+check "unknown tuner: nothing written" test ! -e "$WORK/cmpbad"
+
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

@@ -13,7 +13,7 @@ void RegisterTunersCommand(CLI::App& app, int* exit_code) {
   cmd->callback([exit_code] {
     const TunerRegistry& registry = TunerRegistry::Global();
     for (const std::string& name : registry.names()) {
-      std::cout << fmt::format("{:12s} {}\n", name, registry.description(name));
+      std::cout << fmt::format("{:20s} {}\n", name, registry.description(name));
     }
     *exit_code = kExitOk;
   });

@@ -52,6 +52,33 @@ struct Config {
       std::string gradient = "corrected";
       std::string third_experiment = "auto";
     } ift;
+    struct Nlopt {  // tuner.kind = "nlopt-<algorithm>"
+      bool log_gains = true;
+      double initial_step = 0.1;
+      double xtol_rel = 1e-6;
+      double ftol_rel = 0.0;
+    } nlopt;
+    struct Ceres {  // tuner.kind = "ceres-lm" | "ceres-dogleg"
+      double relative_step = 1e-7;  // from the measured gradient check (tuners/ceres/ceres_tuner.h)
+      bool central_differences = false;
+      bool log_gains = true;
+      double function_tolerance = 1e-6;
+      double gradient_tolerance = 1e-10;
+      double parameter_tolerance = 1e-8;
+    } ceres;
+    struct Spsa {
+      double a = 0.0;           // <= 0: automatic, first step ≈ first_step
+      double first_step = 0.5;  // log units; 0.5 converged far faster than 0.1 in the tests
+      double c = 0.1;
+      double A = -1.0;          // < 0: 0.1 × budget/2
+      double alpha = 0.602;
+      double gamma = 0.101;
+      double max_log_step = 1.0;
+      bool measure_J = false;
+    } spsa;
+    struct RandomSearch {
+      bool include_initial = true;
+    } random;
   } tuner;
 
   struct Compare {  // `tunebench compare`: tuners × repetitions on one budget
@@ -230,6 +257,31 @@ void VisitConfig(Visitor& v, Config& c) {
           "\"corrected\" (SPEC §6) or \"paper\" (the printed (40)–(41), for ablation)");
   v.Field("tuner.ift.third_experiment", &t.ift.third_experiment,
           "\"auto\" (exactly when noisy), \"always\" or \"never\" (biased under noise)");
+  v.Section("tuner.nlopt", "NLopt derivative-free tuners (tuner.kind = \"nlopt-ln_bobyqa\", ...).");
+  v.Field("tuner.nlopt.log_gains", &t.nlopt.log_gains, "optimise over log ρ in the log box");
+  v.Field("tuner.nlopt.initial_step", &t.nlopt.initial_step, "fraction of the box width, (0, 1]");
+  v.Field("tuner.nlopt.xtol_rel", &t.nlopt.xtol_rel, "relative x tolerance >= 0");
+  v.Field("tuner.nlopt.ftol_rel", &t.nlopt.ftol_rel, "relative f tolerance >= 0");
+  v.Section("tuner.ceres", "Ceres least squares on the 2N residuals (\"ceres-lm\", \"ceres-dogleg\").");
+  v.Field("tuner.ceres.relative_step", &t.ceres.relative_step,
+          "difference step as a fraction of ρ (1e-7: the measured best forward step)");
+  v.Field("tuner.ceres.central_differences", &t.ceres.central_differences,
+          "1 + 4 experiments per Jacobian instead of 1 + 2 (use relative_step ≈ 1e-6)");
+  v.Field("tuner.ceres.log_gains", &t.ceres.log_gains, "solve in log ρ");
+  v.Field("tuner.ceres.function_tolerance", &t.ceres.function_tolerance, "Ceres |ΔJ|/J tolerance");
+  v.Field("tuner.ceres.gradient_tolerance", &t.ceres.gradient_tolerance, "Ceres gradient tolerance");
+  v.Field("tuner.ceres.parameter_tolerance", &t.ceres.parameter_tolerance, "Ceres step tolerance");
+  v.Section("tuner.spsa", "SPSA in log gains, Spall's gains a_k = a/(k+1+A)^alpha, c_k = c/(k+1)^gamma.");
+  v.Field("tuner.spsa.a", &t.spsa.a, "a; <= 0 chooses it so the first step is about first_step");
+  v.Field("tuner.spsa.first_step", &t.spsa.first_step, "first step in log units, > 0");
+  v.Field("tuner.spsa.c", &t.spsa.c, "perturbation size c in log units, > 0");
+  v.Field("tuner.spsa.A", &t.spsa.A, "stability constant A; < 0: 0.1 × budget/2");
+  v.Field("tuner.spsa.alpha", &t.spsa.alpha, "α ∈ (0, 1]");
+  v.Field("tuner.spsa.gamma", &t.spsa.gamma, "γ ∈ [0, 1)");
+  v.Field("tuner.spsa.max_log_step", &t.spsa.max_log_step, "cap on each step coordinate, > 0");
+  v.Field("tuner.spsa.measure_J", &t.spsa.measure_J, "also measure J at each iterate (1 more experiment)");
+  v.Section("tuner.random", "Log-uniform random search in the box: the floor.");
+  v.Field("tuner.random.include_initial", &t.random.include_initial, "the first sample is ρ0");
 }
 
 // Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown

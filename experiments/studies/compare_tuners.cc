@@ -120,7 +120,6 @@ int RunCompare(const Config& base, const CompareOptions& options) {
                            options.noise ? fmt::format(", noise σ = {:.3g}", sigma) : "",
                            cmp.grid_points, cmp.grid_points);
   const Landscape land = ComputeLandscape(*clean_runner, lambda.value, box, cmp.grid_points, threads);
-  const double J_star = land.best_J;
 
   // Starts: repetition r's ρ0 is log-uniform in the start box from stream (seed, r); every
   // tuner gets the same starts.
@@ -192,6 +191,13 @@ int RunCompare(const Config& base, const CompareOptions& options) {
   work();
   for (auto& t : pool) t.join();
 
+  // J* is the polished grid optimum, or the best J any run found if that is lower (COCO's
+  // practice when the optimum is not known in closed form), so gaps are >= 0.
+  double J_best_run = std::numeric_limits<double>::infinity();
+  for (const auto& run : runs) {
+    if (!run.best_so_far.empty()) J_best_run = std::min(J_best_run, run.best_so_far.back());
+  }
+  const double J_star = std::min(land.best_J, J_best_run);
   auto gap = [&](const CompareRun& run, double J) { return (J - J_star) / (run.J0 - J_star); };
 
   // Long-format curves and per-run results.
@@ -227,10 +233,10 @@ int RunCompare(const Config& base, const CompareOptions& options) {
                     UtcNow(), BuildInfo()["git_commit"].get<std::string>(), tuners.size(), R,
                     cmp.budget, options.noise ? fmt::format("measurement noise σ1 = σ2 = {:.3g}", sigma) : "noise-free",
                     lambda.value, lambda.how)
-     << fmt::format("Ground truth: J* = {:.6g} at ρ* = [{:.6g}, {:.6g}] ({} × {} log grid + compass "
-                    "polish, {} experiments). Starts ρ0 log-uniform in kP ∈ [{}, {}], kD ∈ [{}, {}] "
+     << fmt::format("Ground truth: J* = {:.10g} (grid: {:.10g} at ρ* = [{:.6g}, {:.6g}], {} × {} log grid + compass "
+                    "polish, {} experiments; J* is the lower of it and the best J of any run). Starts ρ0 log-uniform in kP ∈ [{}, {}], kD ∈ [{}, {}] "
                     "(the same for every tuner). Gap = (J − J*)/(J(ρ0) − J*) of the best J seen.\n\n",
-                    J_star, land.best_rho[0], land.best_rho[1], cmp.grid_points, cmp.grid_points,
+                    J_star, land.best_J, land.best_rho[0], land.best_rho[1], cmp.grid_points, cmp.grid_points,
                     land.experiments, cmp.start_box_kp[0], cmp.start_box_kp[1], cmp.start_box_kd[0],
                     cmp.start_box_kd[1]);
   std::string sep = "|---|";
@@ -327,6 +333,7 @@ int RunCompare(const Config& base, const CompareOptions& options) {
   manifest["tuners"] = tuners;
   manifest["lambda"] = lambda.value;
   manifest["J_star"] = J_star;
+  manifest["J_star_grid"] = land.best_J;
   manifest["noise_sigma"] = sigma;
   manifest["threads"] = threads;
   manifest["wall_seconds"] = total;
