@@ -33,6 +33,9 @@ endif()
 set_source_files_properties(io/manifest.cc PROPERTIES COMPILE_DEFINITIONS
   "TUNEBENCH_VERSION=\"${PROJECT_VERSION}\";TUNEBENCH_GIT_COMMIT=\"${TUNEBENCH_GIT_COMMIT}\";TUNEBENCH_GIT_DIRTY=\"${_tb_dirty}\";TUNEBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
+set_source_files_properties(io/figures.cc PROPERTIES COMPILE_DEFINITIONS
+  "TUNEBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
+
 add_executable(tunebench main.cc)
 target_link_libraries(tunebench PRIVATE tunebench_experiments tunebench_warnings)
 set_target_properties(tunebench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

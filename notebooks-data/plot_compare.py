@@ -9,28 +9,22 @@ point of each run overlaid (landscape; runs.csv when present).
 """
 import os
 import sys
-import tempfile
 
-import matplotlib
+from plotting import save  # first: it selects the non-interactive backend
 
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 
-def save(fig, path):
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
-    os.close(fd)
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-    plt.close(fig)
+# Eleven-plus tuners need more distinct colours than matplotlib's default ten.
+COLOURS = list(plt.cm.tab20.colors[::2]) + list(plt.cm.tab20.colors[1::2])
 
 
 def convergence(folder):
     curves = pd.read_csv(os.path.join(folder, "curves.csv"))
     fig, ax = plt.subplots(figsize=(8, 5))
+    ax.set_prop_cycle(color=COLOURS)
     for tuner, g in curves.groupby("tuner", sort=False):
         q = g.groupby("experiments")["gap"].quantile([0.25, 0.5, 0.75]).unstack()
         q = q.clip(lower=1e-8)
@@ -49,6 +43,7 @@ def convergence(folder):
 def ecdf(folder):
     data = pd.read_csv(os.path.join(folder, "ecdf.csv"))
     fig, ax = plt.subplots(figsize=(8, 5))
+    ax.set_prop_cycle(color=COLOURS)
     for tuner, g in data.groupby("tuner", sort=False):
         ax.step(g["experiments"], g["fraction"], where="post", label=tuner)
     ax.set_xscale("log")

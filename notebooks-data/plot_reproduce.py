@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Figures of the paper reproduction (Figs. 4-6) from the CSVs of `tunebench reproduce`.
+"""Figures of the paper reproduction (Figs. 4-9) from the CSVs of `tunebench reproduce`.
 
     python3 notebooks-data/plot_reproduce.py notebooks-data/results/reproduce
 
@@ -7,23 +7,11 @@ The command calls this same script; rerun it by hand to restyle the figures.
 """
 import os
 import sys
-import tempfile
 
-import matplotlib
+from plotting import save  # first: it selects the non-interactive backend
 
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
-
-
-def save(fig, path):
-    """Write atomically: a temporary file beside the target, then rename."""
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
-    os.close(fd)
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-    plt.close(fig)
 
 
 def iterations_figure(csv, title, path):

@@ -2,7 +2,7 @@
 # End-to-end checks of the `tunebench` program: help, simulate's outputs, and that bad input
 # gives an error naming the key, the value and the expectation — and writes nothing.
 set -u
-BIN="$1"
+BIN="$(realpath "$1")"
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 pass=0
@@ -68,6 +68,21 @@ check "compare summary written" grep -q "Fixed target" "$WORK/cmp1/SUMMARY.md"
 check "unknown tuner: exit 2" test $? -eq 2
 check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"
 check "unknown tuner: nothing written" test ! -e "$WORK/cmpbad"
+
+# Figures: the commands call the plotting scripts; check them when matplotlib is installed.
+if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
+  (cd "$WORK" && "$BIN" compare-controllers --kp 40.32 --kd 1.2 --out "$WORK/cc" > /dev/null 2>&1)
+  check "compare-controllers exits 0" test $? -eq 0
+  for f in fig5_constraint_error.png fig7_constraint_comparison.png fig8_tau1.png fig9_tau2.png; do
+    check "figure $f drawn" test -s "$WORK/cc/$f"
+  done
+  /usr/bin/python3 "$(dirname "$0")/../notebooks-data/plot_compare.py" "$WORK/cmp1"
+  check "plot_compare draws convergence" test -s "$WORK/cmp1/convergence.png"
+  check "plot_compare draws ecdf" test -s "$WORK/cmp1/ecdf.png"
+  check "plot_compare draws the landscape" test -s "$WORK/cmp1/landscape.png"
+else
+  echo "cli: matplotlib not installed: figure checks skipped"
+fi
 
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

@@ -3,14 +3,19 @@
 #include <cstdlib>
 #include <filesystem>
 
+#ifndef TUNEBENCH_SOURCE_DIR
+#define TUNEBENCH_SOURCE_DIR "."
+#endif
+
 namespace tunebench {
 
 std::string DrawFigures(const std::string& script, const std::string& folder) {
   namespace fs = std::filesystem;
-  const fs::path path = fs::path("notebooks-data") / script;
-  if (!fs::exists(path)) {
-    return "not drawn: " + path.string() + " not found (run tunebench from the repository root)";
-  }
+  // The scripts beside the results (run from the repository root), else those of the source
+  // tree this program was built from.
+  fs::path path = fs::path("notebooks-data") / script;
+  if (!fs::exists(path)) path = fs::path(TUNEBENCH_SOURCE_DIR) / "notebooks-data" / script;
+  if (!fs::exists(path)) return "not drawn: " + path.string() + " not found";
   // Debian's python3-matplotlib lives under /usr/bin/python3, which a pyenv or venv python3 on
   // PATH may not see.
   std::string python;
