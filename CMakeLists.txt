@@ -21,6 +21,7 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
 
 # Warnings are part of the contract: -Wall -Wextra -Wpedantic clean.
 add_library(tunebench_warnings INTERFACE)

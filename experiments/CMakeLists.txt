@@ -14,11 +14,14 @@ add_library(tunebench_experiments
   studies/compare_tuners.cc
   studies/landscape.cc
   studies/reproduce.cc
+  sweep/sweep.cc
+  sweep/tuning_run.cc
   tuner_registry.cc
+  commands/sweep.cc
 )
 target_include_directories(tunebench_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_experiments
-  PUBLIC tunebench_lib tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json CLI11::CLI11
+  PUBLIC tunebench_lib tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json CLI11::CLI11 TBB::tbb
   PRIVATE tunebench_warnings)
 target_link_libraries(tunebench_experiments PUBLIC tunebench_tuners)
 

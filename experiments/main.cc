@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterTunersCommand(app, &exit_code);
   tunebench::RegisterCompareCommand(app, &exit_code);
   tunebench::RegisterLandscapeCommand(app, &exit_code);
+  tunebench::RegisterSweepCommands(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -69,6 +69,52 @@ check "unknown tuner: exit 2" test $? -eq 2
 check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"
 check "unknown tuner: nothing written" test ! -e "$WORK/cmpbad"
 
+# sweep: run ids, shards that partition the list, thread-count independence, resume, Slurm,
+# merge and bit-for-bit rerun.
+cat > "$WORK/study.toml" <<'TOML'
+name = "tiny"
+repetitions = 2
+[config.tuner]
+budget = 4
+max_iterations = 1
+[[axes]]
+key = "tuner.kind"
+values = ["random", "nlopt-ln_bobyqa", "ift"]
+TOML
+"$BIN" sweep "$WORK/study.toml" --dry-run > "$WORK/all.txt"
+check "dry run lists 6 runs" grep -q "6 runs" "$WORK/all.txt"
+tail -n +2 "$WORK/all.txt" | awk '{print $2}' | sort > "$WORK/all_ids.txt"
+: > "$WORK/shard_ids.txt"
+for k in 0 1 2; do
+  "$BIN" sweep "$WORK/study.toml" --dry-run --shard $k/3 | tail -n +2 | awk '{print $2}' >> "$WORK/shard_ids.txt"
+done
+check "shards partition the runs (union, no overlap)" cmp -s "$WORK/all_ids.txt" <(sort "$WORK/shard_ids.txt")
+SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=3 "$BIN" sweep "$WORK/study.toml" --dry-run > "$WORK/slurm.txt"
+"$BIN" sweep "$WORK/study.toml" --dry-run --shard 1/3 > "$WORK/shard1.txt"
+check "Slurm array variables select the shard" cmp -s "$WORK/slurm.txt" "$WORK/shard1.txt"
+"$BIN" sweep "$WORK/study.toml" --threads 1 --out "$WORK/sw1" > /dev/null 2>&1
+check "sweep on 1 thread exits 0" test $? -eq 0
+for k in 0 1 2; do
+  "$BIN" sweep "$WORK/study.toml" --threads 2 --shard $k/3 --out "$WORK/sw2" > /dev/null 2>&1
+done
+"$BIN" merge "$WORK/sw1" > /dev/null && "$BIN" merge "$WORK/sw2" > /dev/null
+for f in experiments.csv iterations.csv; do
+  check "sweep $f identical: 1 thread vs 2 threads in 3 shards" cmp -s "$WORK/sw1/$f" "$WORK/sw2/$f"
+done
+check "merged runs.csv has 6 runs" test "$(tail -n +2 "$WORK/sw1/runs.csv" | wc -l)" -eq 6
+victim=$(ls "$WORK/sw1/runs" | head -1)
+rm "$WORK/sw1/runs/$victim/manifest.json"
+"$BIN" sweep "$WORK/study.toml" --out "$WORK/sw1" > "$WORK/resume.txt" 2>&1
+check "resume runs only the missing run" grep -q "5 already complete, 1 run" "$WORK/resume.txt"
+"$BIN" rerun "$WORK/sw1/runs/$victim" > "$WORK/rerun.txt"
+check "rerun reproduces the run bit for bit" test $? -eq 0
+check "rerun says identical" grep -q "^identical" "$WORK/rerun.txt"
+printf 'name = "bad"\n[[axes]]\nkey = "tuner.ift.step_q"\nvalues = [1]\n' > "$WORK/badstudy.toml"
+"$BIN" sweep "$WORK/badstudy.toml" --out "$WORK/swbad" > /dev/null 2> "$WORK/err.txt"
+check "bad study key: exit 2" test $? -eq 2
+check "bad study key named" grep -q "tuner.ift.step_q" "$WORK/err.txt"
+check "bad study: nothing written" test ! -e "$WORK/swbad"
+
 # Figures: the commands call the plotting scripts; check them when matplotlib is installed.
 if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
   (cd "$WORK" && "$BIN" compare-controllers --kp 40.32 --kd 1.2 --out "$WORK/cc" > /dev/null 2>&1)
