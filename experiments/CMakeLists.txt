@@ -7,6 +7,7 @@ add_library(tunebench_experiments
   io/trace_csv.cc
   commands/compare.cc
   commands/compare_controllers.cc
+  commands/gradient.cc
   commands/reproduce.cc
   commands/simulate.cc
   commands/tuners.cc

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterCompareCommand(app, &exit_code);
   tunebench::RegisterLandscapeCommand(app, &exit_code);
   tunebench::RegisterSweepCommands(app, &exit_code);
+  tunebench::RegisterGradientCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -74,10 +74,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
     const int nthreads = *threads > 0 ? *threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const Landscape land = ComputeLandscape(*runner, lambda.value, box, *points, nthreads);
     const std::filesystem::path dir = *out;
-    WriteFileAtomically(dir / "landscape.csv", [&](std::ostream& s) {
-      s << "kp,kd,J\n";
-      for (const auto& p : land.grid) s << fmt::format("{},{},{}\n", p.kp, p.kd, p.J);
-    });
+    WriteFileAtomically(dir / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
     nlohmann::json result = NewManifest("landscape");
     result["J_star"] = land.best_J;
     result["rho_star"] = {land.best_rho[0], land.best_rho[1]};

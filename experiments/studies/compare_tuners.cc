@@ -322,10 +322,7 @@ int RunCompare(const Config& base, const CompareOptions& options) {
                         "`fixed_target.csv`, `ecdf.csv`, `landscape.csv`; figures "
                         "`convergence.png`, `ecdf.png`.\n",
                         total, threads);
-  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) {
-    s << "kp,kd,J\n";
-    for (const auto& p : land.grid) s << fmt::format("{},{},{}\n", p.kp, p.kd, p.J);
-  });
+  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
   WriteFileAtomically(out / "config.toml", ToToml(config));
   const std::string figures = options.figures ? DrawFigures("plot_compare.py", out.string()) : "not drawn";
   WriteFileAtomically(out / "SUMMARY.md", report.str());

@@ -5,14 +5,27 @@
 #include <cmath>
 #include <thread>
 
+#include <fmt/format.h>
+
 namespace tunebench {
 
-double EvaluateJ(const ExperimentRunner& runner, double lambda, const GainVector& rho) {
+CostParts EvaluateCostParts(const ExperimentRunner& runner, const GainVector& rho) {
   ExperimentInput input;
   input.gains = rho;
   Trace trace;
   runner.Run(input, &trace);
-  return ComputeCost(trace, lambda);
+  return ComputeCostParts(trace);
+}
+
+double EvaluateJ(const ExperimentRunner& runner, double lambda, const GainVector& rho) {
+  return EvaluateCostParts(runner, rho).Total(lambda);
+}
+
+void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out) {
+  out << "kp,kd,J,J_tracking,J_effort\n";
+  for (const auto& p : landscape.grid) {
+    out << fmt::format("{},{},{},{},{}\n", p.kp, p.kd, p.J, p.tracking, p.effort);
+  }
 }
 
 Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const GainBox& box,
@@ -28,7 +41,9 @@ Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const 
     for (int idx; (idx = next++) < points * points;) {
       GainVector rho(2);
       rho << axis(0, idx / points), axis(1, idx % points);
-      out.grid[static_cast<std::size_t>(idx)] = {rho[0], rho[1], EvaluateJ(runner, lambda, rho)};
+      const CostParts parts = EvaluateCostParts(runner, rho);
+      out.grid[static_cast<std::size_t>(idx)] = {rho[0], rho[1], parts.Total(lambda), parts.tracking,
+                                                 parts.effort};
     }
   };
   std::vector<std::thread> pool;

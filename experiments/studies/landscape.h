@@ -10,6 +10,8 @@ namespace tunebench {
 
 struct LandscapePoint {
   double kp = 0, kd = 0, J = 0;
+  // J's parts: the trace does not depend on λ, so J*(λ) for any λ follows from one grid.
+  double tracking = 0, effort = 0;
 };
 
 struct Landscape {
@@ -21,6 +23,10 @@ struct Landscape {
 
 // J at ρ by one experiment with r = 0 (outside any Problem: ground truth, not a tuner's data).
 double EvaluateJ(const ExperimentRunner& runner, double lambda, const GainVector& rho);
+CostParts EvaluateCostParts(const ExperimentRunner& runner, const GainVector& rho);
+
+// landscape.csv: kp, kd, J, J_tracking, J_effort.
+void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out);
 
 // `points` per axis; `threads` workers (results do not depend on it).
 Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const GainBox& box,

@@ -170,10 +170,7 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
                            options.grid_points, options.grid_points, threads);
   const GainBox box = BuildGainBox(config);
   const Landscape land = ComputeLandscape(*runner, lambda.value, box, options.grid_points, threads);
-  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) {
-    s << "kp,kd,J\n";
-    for (const auto& p : land.grid) s << fmt::format("{},{},{}\n", p.kp, p.kd, p.J);
-  });
+  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
 
   auto ift_estimate = [&](const GainVector& rho) {
     Trace e1, e2;

@@ -101,11 +101,13 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   result.best_rho = problem.best_rho();
 
   std::ostringstream iterations;
-  iterations << "run_id,tuner,iteration,experiments,kp,kd,J,J_tracking,J_effort\n";
+  // grad_*: the tuner's gradient estimate at the previous iterate (empty when it has none).
+  iterations << "run_id,tuner,iteration,experiments,kp,kd,J,J_tracking,J_effort,grad_kp,grad_kd\n";
   for (const IterationInfo& it : summary.trace) {
-    iterations << fmt::format("{},{},{},{},{},{},{},{},{}\n", result.run_id, tuner->name(), it.iteration,
+    const std::string grad = it.gradient ? fmt::format("{},{}", (*it.gradient)[0], (*it.gradient)[1]) : ",";
+    iterations << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", result.run_id, tuner->name(), it.iteration,
                               it.experiments, it.rho[0], it.rho[1], it.J, it.parts.tracking,
-                              it.parts.effort);
+                              it.parts.effort, grad);
   }
   const fs::path dir = run_dir;
   WriteFileAtomically(dir / "config.toml", ToToml(config));
