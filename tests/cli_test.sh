@@ -130,5 +130,30 @@ else
   echo "cli: matplotlib not installed: figure checks skipped"
 fi
 
+# Ablation figures: plot_sweeps.py on the tiny sweep's merged CSVs (the generic figure) and, on a
+# tiny step-size study, the step_size figure.
+if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
+  /usr/bin/python3 "$(dirname "$0")/../notebooks-data/plot_sweeps.py" tiny "$WORK/sw1" > /dev/null
+  check "plot_sweeps draws a generic sweep figure" test -s "$WORK/sw1/tiny.png"
+  cat > "$WORK/step_size.toml" <<'TOML'
+name = "step_size"
+[config.tuner]
+kind = "ift"
+max_iterations = 8
+[[axes]]
+key = "tuner.ift.step_p"
+values = [1, 2]
+[[axes]]
+key = "tuner.ift.step_a"
+values = [0.3, 3.0]
+[[axes]]
+key = "tuner.initial_gains"
+values = [[40.0, 0.1]]
+TOML
+  "$BIN" sweep "$WORK/step_size.toml" --out "$WORK/sws" > /dev/null 2>&1 && "$BIN" merge "$WORK/sws" > /dev/null
+  TUNEBENCH="$BIN" /usr/bin/python3 "$(dirname "$0")/../notebooks-data/plot_sweeps.py" step_size "$WORK/sws" > /dev/null
+  check "plot_sweeps draws the step_size figure" test -s "$WORK/sws/step_size.png"
+fi
+
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0
