@@ -22,18 +22,12 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(Ceres REQUIRED)
 
 # Warnings are part of the contract: -Wall -Wextra -Wpedantic clean.
 add_library(tunebench_warnings INTERFACE)
 target_compile_options(tunebench_warnings INTERFACE -Wall -Wextra -Wpedantic)
-
-# Version facts written into every result manifest.
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
-                OUTPUT_VARIABLE TUNEBENCH_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT TUNEBENCH_GIT_COMMIT)
-  set(TUNEBENCH_GIT_COMMIT "unknown")
-endif()
 
 add_subdirectory(lib)
 add_subdirectory(tuners)

@@ -23,19 +23,20 @@ add_library(tunebench_experiments
 target_include_directories(tunebench_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_experiments
   PUBLIC tunebench_lib tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json CLI11::CLI11 TBB::tbb
-  PRIVATE tunebench_warnings)
+  PRIVATE tunebench_warnings NLopt::nlopt)
 target_link_libraries(tunebench_experiments PUBLIC tunebench_tuners)
 
-# Build facts for result manifests.
-execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} status --porcelain --untracked-files=no
-                OUTPUT_VARIABLE _tb_status OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(_tb_status)
-  set(_tb_dirty 1)
-else()
-  set(_tb_dirty 0)
-endif()
+# Build facts for result manifests: the git commit and dirty flag are refreshed at every build.
+add_custom_target(tunebench_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.h
+          -P ${PROJECT_SOURCE_DIR}/cmake/write_build_info.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.h
+  COMMENT "tunebench: recording the git commit")
+add_dependencies(tunebench_experiments tunebench_build_info)
+target_include_directories(tunebench_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set_source_files_properties(io/manifest.cc PROPERTIES COMPILE_DEFINITIONS
-  "TUNEBENCH_VERSION=\"${PROJECT_VERSION}\";TUNEBENCH_GIT_COMMIT=\"${TUNEBENCH_GIT_COMMIT}\";TUNEBENCH_GIT_DIRTY=\"${_tb_dirty}\";TUNEBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
+  "TUNEBENCH_VERSION=\"${PROJECT_VERSION}\";TUNEBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
 set_source_files_properties(io/figures.cc PROPERTIES COMPILE_DEFINITIONS
   "TUNEBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")

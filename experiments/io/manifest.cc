@@ -7,17 +7,15 @@
 
 #include <Eigen/Core>
 #include <boost/version.hpp>
+#include <ceres/version.h>
+#include <nlopt.hpp>
+#include <tbb/version.h>
 #include <fmt/format.h>
 
 #ifndef TUNEBENCH_VERSION
 #define TUNEBENCH_VERSION "unknown"
 #endif
-#ifndef TUNEBENCH_GIT_COMMIT
-#define TUNEBENCH_GIT_COMMIT "unknown"
-#endif
-#ifndef TUNEBENCH_GIT_DIRTY
-#define TUNEBENCH_GIT_DIRTY "unknown"
-#endif
+#include "build_info.h"  // generated at every build: TUNEBENCH_GIT_COMMIT, TUNEBENCH_GIT_DIRTY
 #ifndef TUNEBENCH_BUILD_TYPE
 #define TUNEBENCH_BUILD_TYPE "unknown"
 #endif
@@ -45,7 +43,12 @@ nlohmann::json BuildInfo() {
       {"boost", fmt::format("{}.{}.{}", BOOST_VERSION / 100000, BOOST_VERSION / 100 % 1000,
                             BOOST_VERSION % 100)},
       {"fmt", fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100)},
+      {"ceres", CERES_VERSION_STRING},
+      {"tbb", TBB_VERSION_STRING},
   };
+  int major = 0, minor = 0, bugfix = 0;
+  nlopt::version(major, minor, bugfix);  // the library linked at run time
+  j["dependencies"]["nlopt"] = fmt::format("{}.{}.{}", major, minor, bugfix);
   return j;
 }
 

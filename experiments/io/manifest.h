@@ -9,7 +9,7 @@
 namespace tunebench {
 
 // Build facts: tunebench version, git commit (and whether the tree was dirty at configure
-// time), build type, compiler, Eigen, Boost and fmt versions.
+// time), build type, compiler, Eigen, Boost, fmt, Ceres, NLopt and oneTBB versions.
 nlohmann::json BuildInfo();
 
 // BuildInfo() plus host name and the current UTC time as "started".
