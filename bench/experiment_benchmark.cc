@@ -42,16 +42,11 @@ void SetRateCounters(benchmark::State& state, int samples_per_experiment) {
       benchmark::Counter(experiments * samples_per_experiment, benchmark::Counter::kIsRate);
 }
 
-// Runs PaperScenario() with the robust controller at ρ0 under `options`.
-void RunLibraryExperiment(benchmark::State& state, const SimulationOptions& options) {
-  const Scenario scenario = PaperScenario();
-  const Experiment experiment(scenario, std::make_shared<RobustController>(scenario.system),
-                              options);
-  ExperimentInput input;
-  input.gains = GainVector(2);
-  input.gains << kKp, kKd;
+// Times `experiment` at `input` into a reused trace (sized once, outside the timed loop).
+void TimeExperiment(benchmark::State& state, const Experiment& experiment,
+                    const ExperimentInput& input) {
   Trace trace;
-  experiment.Run(input, &trace);  // sizes the trace's buffers once, outside the timed loop
+  experiment.Run(input, &trace);
   if (!trace.status.ok()) {
     state.SkipWithError(("experiment failed: " + trace.status.message).c_str());
     return;
@@ -63,6 +58,17 @@ void RunLibraryExperiment(benchmark::State& state, const SimulationOptions& opti
     benchmark::DoNotOptimize(trace);
   }
   SetRateCounters(state, experiment.num_samples());
+}
+
+// Runs PaperScenario() with the robust controller at ρ0 under `options`.
+void RunLibraryExperiment(benchmark::State& state, const SimulationOptions& options) {
+  const Scenario scenario = PaperScenario();
+  const Experiment experiment(scenario, std::make_shared<RobustController>(scenario.system),
+                              options);
+  ExperimentInput input;
+  input.gains = GainVector(2);
+  input.gains << kKp, kKd;
+  TimeExperiment(state, experiment, input);
 }
 
 void BM_CanonicalExperiment(benchmark::State& state) {
@@ -92,20 +98,7 @@ void BM_ArcExperiment(benchmark::State& state) {
       std::make_shared<ArcController>(scenario.system, scenario.constraint->num_constraints(),
                                       ArcController::Options{}),
       SimulationOptions{});
-  const ExperimentInput input;  // ARC has no tunable gains
-  Trace trace;
-  experiment.Run(input, &trace);  // sizes the trace's buffers once, outside the timed loop
-  if (!trace.status.ok()) {
-    state.SkipWithError(("experiment failed: " + trace.status.message).c_str());
-    return;
-  }
-  for (auto _ : state) {
-    experiment.Run(input, &trace);
-    double final_y = trace.y(trace.num_samples - 1, 0);
-    benchmark::DoNotOptimize(final_y);
-    benchmark::DoNotOptimize(trace);
-  }
-  SetRateCounters(state, experiment.num_samples());
+  TimeExperiment(state, experiment, ExperimentInput{});  // ARC has no tunable gains
 }
 BENCHMARK(BM_ArcExperiment)->Unit(benchmark::kMillisecond);
 
