@@ -115,6 +115,23 @@ check "bad study key: exit 2" test $? -eq 2
 check "bad study key named" grep -q "tuner.ift.step_q" "$WORK/err.txt"
 check "bad study: nothing written" test ! -e "$WORK/swbad"
 
+# A run that cannot start (its λ calibration diverges at T = 0.05) is recorded; the sweep goes on.
+cat > "$WORK/failstudy.toml" <<'TOML'
+name = "fail"
+[config.tuner]
+budget = 3
+kind = "random"
+[[axes]]
+key = "simulation.sample_time"
+values = [0.001, 0.05]
+TOML
+"$BIN" sweep "$WORK/failstudy.toml" --out "$WORK/swf" > "$WORK/swf.txt" 2> "$WORK/swf.err"
+check "failing run: sweep exits 0" test $? -eq 0
+check "failing run: reported" grep -q "2 run, 1 failed" "$WORK/swf.txt"
+check "failing run: reason on stderr" grep -q "diverged at t =" "$WORK/swf.err"
+"$BIN" merge "$WORK/swf" > /dev/null
+check "failing run: the other run merged" test "$(tail -n +2 "$WORK/swf/runs.csv" | wc -l)" -eq 1
+
 # Figures: the commands call the plotting scripts; check them when matplotlib is installed.
 if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
   (cd "$WORK" && "$BIN" compare-controllers --kp 40.32 --kd 1.2 --out "$WORK/cc" > /dev/null 2>&1)

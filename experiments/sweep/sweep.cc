@@ -242,8 +242,22 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   tbb::parallel_for(std::size_t{0}, todo.size(), [&](std::size_t i) {
     const SweepRun& run = *todo[i];
-    const TuningRunResult r = RunTuning(run.config, (out / "runs" / run.run_id).string(), "sweep", run.axes);
-    if (r.reason == "failure") ++failed;
+    const fs::path dir = out / "runs" / run.run_id;
+    try {
+      const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
+      if (r.reason == "failure") ++failed;
+    } catch (const std::exception& e) {
+      // A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes
+      // on; its manifest is not "complete", so a later sweep tries it again.
+      ++failed;
+      nlohmann::json m;
+      m["run_id"] = run.run_id;
+      m["status"] = "failed";
+      m["error"] = e.what();
+      WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
+      std::lock_guard<std::mutex> lock(print);
+      std::cerr << "tunebench sweep: run " << run.index << " (" << run.run_id << ") failed: " << e.what() << "\n";
+    }
     const int n = ++done;
     if (show) {
       std::lock_guard<std::mutex> lock(print);
