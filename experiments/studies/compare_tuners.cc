@@ -1,5 +1,7 @@
 #include "experiments/studies/compare_tuners.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -137,7 +139,9 @@ int RunCompare(const Config& base, const CompareOptions& options) {
   // The runs, in parallel; each writes only its own slot.
   std::vector<CompareRun> runs(tuners.size() * R);
   std::atomic<std::size_t> next{0};
+  std::atomic<int> finished{0};
   std::mutex print;
+  const bool show_progress = ::isatty(STDOUT_FILENO) == 1;
   auto work = [&] {
     for (std::size_t i; (i = next++) < runs.size();) {
       const std::string& name = tuners[i / R];
@@ -181,15 +185,23 @@ int RunCompare(const Config& base, const CompareOptions& options) {
                                                   : run.best_so_far.back();
       run.best_so_far.resize(static_cast<std::size_t>(cmp.budget), last);
       if (!run.best_rho.size()) run.best_rho = GainVector::Constant(2, NAN);
-      std::lock_guard<std::mutex> lock(print);
-      std::cout << fmt::format("  {:>18s} rep {:2d}: {:3d} experiments, best J {:.5g} ({})\n", name,
-                               r, run.experiments, last, run.reason);
+      const int n = ++finished;
+      if (show_progress) {  // on a terminal only; logs stay quiet
+        std::lock_guard<std::mutex> lock(print);
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start_all).count();
+        const double rate = n / std::max(elapsed, 1e-9);
+        std::cout << fmt::format("\r  {}/{} runs, {:.2f} runs/s, {:.0f} s left   ", n, runs.size(),
+                                 rate, (runs.size() - n) / rate)
+                  << std::flush;
+      }
     }
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  if (show_progress) std::cout << "\n";
 
   // J* is the polished grid optimum, or the best J any run found if that is lower (COCO's
   // practice when the optimum is not known in closed form), so gaps are >= 0.
