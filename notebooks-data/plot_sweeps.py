@@ -151,6 +151,21 @@ def step_size(folder, land, meta):
     fig.suptitle("IFT step-size schedule: J after 8 (dashed) and 50 (solid) iterations")
     save(fig, os.path.join(folder, "step_size.png"))
     cols = ["tuner.initial_gains", "tuner.ift.step_p", "tuner.ift.step_a", "J8", "J50", "best_J"]
+    # Experiments to the targets of `tunebench compare`: the first experiment after which the
+    # normalised gap (best J − J*)/(J(ρ0) − J*) is at or below each target.
+    exp_csv = os.path.join(folder, "experiments.csv")
+    if js is not None and os.path.exists(exp_csv):
+        exps = pd.read_csv(exp_csv).sort_values(["run_id", "experiment"])
+        for target in (1e-1, 1e-2, 1e-3):
+            hit = {}
+            for run_id, g in exps.groupby("run_id"):
+                j0 = g["J"].iloc[0]
+                gap = (g["best_J"] - js) / (j0 - js)
+                reached = g["experiment"][gap <= target]
+                hit[run_id] = float(reached.iloc[0]) if len(reached) else np.nan
+            col = f"experiments_to_gap_{target:g}"
+            runs[col] = runs["run_id"].map(hit)
+            cols.append(col)
     runs[cols].sort_values(cols[:3]).to_csv(os.path.join(folder, "step_size_summary.csv"),
                                             index=False)
 
