@@ -11,7 +11,7 @@ void RegisterReproduceCommand(CLI::App& app, int* exit_code) {
   auto config_path = std::make_shared<std::string>();
   CLI::App* cmd = app.add_subcommand(
       "reproduce",
-      "Reproduce the paper's IFT study (Figs. 4–6): tuning runs, traces, the true optimum, "
+      "Reproduce the paper's study (Figs. 4–9): IFT tuning runs, traces, the true optimum, the ARC comparison, "
       "figures and REPORT.md.");
   cmd->add_option("--config", *config_path, "TOML config (defaults: the paper's set-up)")
       ->check(CLI::ExistingFile);

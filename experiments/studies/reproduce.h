@@ -1,4 +1,5 @@
-// The paper reproduction (SPEC §9): the IFT tuning run of Figs. 4–6, its checks, and REPORT.md.
+// The paper reproduction (SPEC §9): the IFT tuning runs of Figs. 4–6, their checks, the controller
+// comparison of Figs. 7–9, and REPORT.md.
 #pragma once
 
 #include <string>
