@@ -8,7 +8,7 @@
 //                             of the same numbers)
 //   BM_Dopri5Experiment       digital ZOH, dopri5 with error control (the accuracy reference)
 //   BM_ContinuousExperiment   the law evaluated inside the right-hand side, RK4
-//   BM_ArcExperiment          PaperScenario(), ArcController with the ARC.md defaults (its one
+//   BM_ArcExperiment          PaperScenario(), ArcController at the ARC.md default gains (its one
 //                             state α̂ forward-Euler-updated per sample), default SimulationOptions:
 //                             the baseline's cost next to BM_CanonicalExperiment's
 //
@@ -90,15 +90,16 @@ void BM_ContinuousExperiment(benchmark::State& state) {
 }
 BENCHMARK(BM_ContinuousExperiment)->Unit(benchmark::kMillisecond);
 
-// The ARC baseline (no gains) in the canonical set-up: digital ZOH, RK4 one step per sample.
+// The ARC baseline at its default gains [κ, k1, k2, ε] in the canonical set-up: digital ZOH,
+// RK4 one step per sample.
 void BM_ArcExperiment(benchmark::State& state) {
   const Scenario scenario = PaperScenario();
-  const Experiment experiment(
-      scenario,
-      std::make_shared<ArcController>(scenario.system, scenario.constraint->num_constraints(),
-                                      ArcController::Options{}),
-      SimulationOptions{});
-  TimeExperiment(state, experiment, ExperimentInput{});  // ARC has no tunable gains
+  const auto arc = std::make_shared<ArcController>(
+      scenario.system, scenario.constraint->num_constraints(), ArcController::Options{});
+  const Experiment experiment(scenario, arc, SimulationOptions{});
+  ExperimentInput input;
+  input.gains = arc->DefaultGains();
+  TimeExperiment(state, experiment, input);
 }
 BENCHMARK(BM_ArcExperiment)->Unit(benchmark::kMillisecond);
 

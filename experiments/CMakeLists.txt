@@ -1,6 +1,7 @@
 # experiments/: configuration, result files and the `tunebench` command-line program.
 add_library(tunebench_experiments
   config/config.cc
+  setup/setup.cc
   io/atomic_file.cc
   io/figures.cc
   io/manifest.cc
@@ -11,6 +12,7 @@ add_library(tunebench_experiments
   commands/reproduce.cc
   commands/simulate.cc
   commands/tuners.cc
+  commands/program.cc
   studies/compare_controllers.cc
   studies/compare_tuners.cc
   studies/landscape.cc

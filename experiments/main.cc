@@ -25,7 +25,12 @@ int main(int argc, char** argv) {
   tunebench::RegisterLandscapeCommand(app, &exit_code);
   tunebench::RegisterSweepCommands(app, &exit_code);
   tunebench::RegisterGradientCommand(app, &exit_code);
+  app.set_version_flag("--version", tunebench::VersionText());
   try {
+    if (const std::string hint = tunebench::SuggestSubcommand(app, argc, argv); !hint.empty()) {
+      std::cerr << "tunebench: error: " << hint << "\n";
+      return tunebench::kExitBadInput;
+    }
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);

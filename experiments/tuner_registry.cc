@@ -14,63 +14,30 @@
 namespace tunebench {
 namespace {
 
+// Each factory hands the tuner its options straight from the config (declared once, in the
+// tuner's Options::VisitFields); only the algorithm or method comes from the registry name.
 std::unique_ptr<Tuner> MakeIft(const Config& config) {
-  const auto& c = config.tuner.ift;
-  IftTuner::Options o;
-  o.step_a = c.step_a;
-  o.step_p = c.step_p;
-  o.gauss_newton = c.gauss_newton;
-  o.regularization = c.regularization;
-  o.injection_scale = c.injection_scale;
-  o.gradient = c.gradient == "paper" ? IftGradientVariant::kPaper : IftGradientVariant::kCorrected;
-  o.third_experiment = c.third_experiment == "always" ? IftTuner::ThirdExperiment::kAlways
-                       : c.third_experiment == "never" ? IftTuner::ThirdExperiment::kNever
-                                                       : IftTuner::ThirdExperiment::kAuto;
-  return std::make_unique<IftTuner>(o);
+  return std::make_unique<IftTuner>(config.tuner.ift);
 }
 
 NloptTuner::Options NloptOptions(const Config& config, const std::string& algorithm) {
-  const auto& c = config.tuner.nlopt;
-  NloptTuner::Options o;
+  NloptTuner::Options o = config.tuner.nlopt;
   o.algorithm = algorithm;
-  o.log_gains = c.log_gains;
-  o.initial_step = c.initial_step;
-  o.xtol_rel = c.xtol_rel;
-  o.ftol_rel = c.ftol_rel;
   return o;
 }
 
 CeresTuner::Options CeresOptions(const Config& config, CeresTuner::Method method) {
-  const auto& c = config.tuner.ceres;
-  CeresTuner::Options o;
+  CeresTuner::Options o = config.tuner.ceres;
   o.method = method;
-  o.relative_step = c.relative_step;
-  o.central_differences = c.central_differences;
-  o.log_gains = c.log_gains;
-  o.function_tolerance = c.function_tolerance;
-  o.gradient_tolerance = c.gradient_tolerance;
-  o.parameter_tolerance = c.parameter_tolerance;
   return o;
 }
 
 std::unique_ptr<Tuner> MakeSpsa(const Config& config) {
-  const auto& c = config.tuner.spsa;
-  SpsaTuner::Options o;
-  o.a = c.a;
-  o.first_step = c.first_step;
-  o.c = c.c;
-  o.A = c.A;
-  o.alpha = c.alpha;
-  o.gamma = c.gamma;
-  o.max_log_step = c.max_log_step;
-  o.measure_J = c.measure_J;
-  return std::make_unique<SpsaTuner>(o);
+  return std::make_unique<SpsaTuner>(config.tuner.spsa);
 }
 
 std::unique_ptr<Tuner> MakeRandom(const Config& config) {
-  RandomSearchTuner::Options o;
-  o.include_initial = config.tuner.random.include_initial;
-  return std::make_unique<RandomSearchTuner>(o);
+  return std::make_unique<RandomSearchTuner>(config.tuner.random);
 }
 
 }  // namespace
@@ -78,7 +45,8 @@ std::unique_ptr<Tuner> MakeRandom(const Config& config) {
 TunerRegistry& TunerRegistry::Global() {
   static TunerRegistry* registry = [] {
     auto* r = new TunerRegistry;
-    r->Register("ift", "iterative feedback tuning, Gauss–Newton (SPEC §6; [tuner.ift])", MakeIft);
+    r->Register("ift", "iterative feedback tuning, Gauss–Newton, gains [kp, kd] ([tuner.ift])",
+                MakeIft);
     // The registry name is each tuner's name(), so tables and summaries line up.
     for (const char* algorithm : {"LN_BOBYQA", "LN_COBYLA", "LN_NELDERMEAD", "LN_SBPLX",
                                   "GN_DIRECT_L", "GN_CRS2_LM"}) {
@@ -119,6 +87,16 @@ std::unique_ptr<Tuner> TunerRegistry::Create(const std::string& name, const Conf
   }
   throw ConfigError(fmt::format("config key 'tuner.kind' = \"{}\" is invalid: expected one of {}",
                                 name, fmt::join(names(), ", ")));
+}
+
+std::unique_ptr<Tuner> TunerRegistry::CreateFor(const std::string& name, const Config& config,
+                                                const GainBox& box) const {
+  auto tuner = Create(name, config);
+  std::string error;
+  if (!tuner->Accepts(box, &error)) {
+    throw ConfigError(fmt::format("tuner '{}' cannot tune this problem: {}", name, error));
+  }
+  return tuner;
 }
 
 std::vector<std::string> TunerRegistry::names() const {

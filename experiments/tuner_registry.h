@@ -22,6 +22,10 @@ class TunerRegistry {
   void Register(const std::string& name, const std::string& description, TunerFactory factory);
   // Throws std::invalid_argument naming the unknown name and the known ones.
   std::unique_ptr<Tuner> Create(const std::string& name, const Config& config) const;
+  // Create, and check that the tuner accepts the gain space (dimension, names): ConfigError
+  // before anything runs.
+  std::unique_ptr<Tuner> CreateFor(const std::string& name, const Config& config,
+                                   const GainBox& box) const;
   std::vector<std::string> names() const;
   std::string description(const std::string& name) const;
 

@@ -3,6 +3,8 @@
 
     /usr/bin/python3 notebooks-data/plot_sweeps.py STUDY_NAME DIR [LANDSCAPE_DIR]
 
+(/usr/bin/python3: Debian's Python, which has python3-matplotlib and python3-pandas.)
+
 STUDY_NAME is step_size, lambda, noise or injection_scale (any other name gets a generic figure
 of the final J against the first numeric axis); DIR holds the merged runs.csv and
 iterations.csv (`tunebench sweep STUDY --out DIR && tunebench merge DIR`); LANDSCAPE_DIR holds
@@ -11,11 +13,10 @@ The figure is written to DIR/STUDY_NAME.png (atomically) and a small summary tab
 DIR/STUDY_NAME_summary.csv.
 
 The noise and injection_scale figures also call the tunebench program (the environment
-variable TUNEBENCH, else build-me/tunebench beside this folder, else `tunebench` on PATH) to
+variable TUNEBENCH, else build/tunebench beside this folder, else `tunebench` on PATH) to
 measure the noise-free J of the final gains and IFT's gradient against finite differences;
 without it those parts are skipped.
 """
-import ast
 import json
 import os
 import shutil
@@ -35,36 +36,14 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 # ---------------------------------------------------------------------------------- loading
 
-def parse_value(text):
-    """One TOML value as written in the axes column: number, string, boolean or array."""
-    text = text.strip()
-    if text in ("true", "false"):
-        return text == "true"
-    if text[:1] in ('"', "'"):
-        return text[1:-1]
-    if text.startswith("["):
-        return tuple(ast.literal_eval(text.replace("true", "True").replace("false", "False")))
-    try:
-        return int(text)
-    except ValueError:
-        return float(text)
-
-
-def parse_axes(s):
-    out = {}
-    if isinstance(s, str):
-        for part in s.split("; "):
-            key, _, value = part.partition(" = ")
-            out[key.strip()] = parse_value(value)
-    return out
-
-
 def load(folder):
-    """runs.csv with one column per axis key and the final iterate's columns (final_*)."""
+    """runs.csv (`tunebench merge`: one column per axis key, repetition, final and best values)
+    with the final iterate's columns (final_*) from iterations.csv."""
     runs = pd.read_csv(os.path.join(folder, "runs.csv"))
     iters = pd.read_csv(os.path.join(folder, "iterations.csv"))
-    axes = pd.DataFrame([parse_axes(s) for s in runs["axes"]], index=runs.index)
-    runs = pd.concat([runs, axes], axis=1)
+    for key in [k for k in runs.columns if "." in k and runs[k].dtype == object]:
+        if runs[key].astype(str).str.startswith("[").all():  # an array-valued axis: tuples
+            runs[key] = runs[key].map(lambda text: tuple(json.loads(text)))
     last = iters.sort_values("iteration").groupby("run_id").tail(1).set_index("run_id")
     for col in ("iteration", "kp", "kd", "J", "J_tracking", "J_effort"):
         runs["final_" + col] = runs["run_id"].map(last[col])
@@ -92,7 +71,7 @@ def J_star(land, meta):
 
 
 def tunebench_binary():
-    for cand in (os.environ.get("TUNEBENCH"), os.path.join(HERE, "..", "build-me", "tunebench"),
+    for cand in (os.environ.get("TUNEBENCH"), os.path.join(HERE, "..", "build", "tunebench"),
                  shutil.which("tunebench")):
         if cand and os.path.isfile(cand) and os.access(cand, os.X_OK):
             return cand

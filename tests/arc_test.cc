@@ -48,8 +48,11 @@ Scenario MovingScenario() {  // β(0) = A q̇(0) = 0.8
 }
 
 Trace RunArc(const Scenario& s, const SimulationOptions& sim, ArcController::Options o = {}) {
-  const Experiment e(s, Arc(s, std::move(o)), sim);
-  return e.Run(ExperimentInput{});
+  const auto arc = Arc(s, std::move(o));
+  const Experiment e(s, arc, sim);
+  ExperimentInput in;
+  in.gains = arc->DefaultGains();  // ρ = [κ, k1, k2, ε] of the options
+  return e.Run(in);
 }
 
 double MaxAbsBeta(const Trace& tr, int from = 0) {

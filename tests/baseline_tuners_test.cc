@@ -179,7 +179,7 @@ TEST(BaselineTuners, NloptInLinearGainCoordinates) {
   }
 }
 
-// SPSA on the noise-free quadratic. With the default first step (0.1 log units, Spall's rule) the
+// SPSA on the noise-free quadratic. With Spall's first step (0.1 log units, the a <= 0 rule) the
 // gains a_k are small for this function and SPSA is slow: within 2000 experiments (1000
 // iterations) the iterate gets to 0.05 in log ρ. With first_step = 0.5 it gets to 1e-3 within
 // 1000 experiments. The best *measured* point is one of θ_k ± c_k Δ, so it stays about c_k
@@ -187,7 +187,9 @@ TEST(BaselineTuners, NloptInLinearGainCoordinates) {
 TEST(BaselineTuners, SpsaReachesTheMinimum) {
   auto runner = std::make_shared<QuadraticRunner>();
   {
-    SpsaTuner tuner(SpsaTuner::Options{});
+    SpsaTuner::Options spall;
+    spall.first_step = 0.1;
+    SpsaTuner tuner(spall);
     const TuneSummary s = RunOn(tuner, runner, 2000);
     EXPECT_EQ(s.reason, StopReason::kBudget) << s.message;
     EXPECT_EQ(s.experiments, 2000);
@@ -196,7 +198,7 @@ TEST(BaselineTuners, SpsaReachesTheMinimum) {
     EXPECT_LT(LogError(s.best_rho), 0.05);
     EXPECT_TRUE(std::isnan(s.trace.back().J));
     EXPECT_TRUE(s.trace.back().gradient.has_value());
-    std::printf("[ measured ] spsa default   experiments %d  best log-error %.2e  final log-error "
+    std::printf("[ measured ] spsa step 0.1  experiments %d  best log-error %.2e  final log-error "
                 "%.2e  J-J* %.2e\n",
                 s.experiments, LogError(s.best_rho), LogError(s.final_rho), s.best_J - kJStar);
   }

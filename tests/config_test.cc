@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "experiments/config/config.h"
+#include "experiments/setup/setup.h"
 #include "lib/sim/scenario.h"
 
 namespace tunebench {
@@ -72,9 +73,7 @@ TEST(ConfigTest, BadInputNamesKeyValueAndExpectation) {
               HasSubstr("one of \"paper\", \"none\""));
   EXPECT_THAT(ErrorOf("[noise]\nsigma_y = 0.1\n[simulation]\nmode = \"continuous\"\n"),
               HasSubstr("simulation.mode"));
-  EXPECT_THAT(ErrorOf("[tuner.ift]\nstep_p = 3\n"), HasSubstr("'tuner.ift.step_p' = 3"));
-  EXPECT_THAT(ErrorOf("[tuner]\ninitial_gains = [0.5, 0.1]\n"),
-              HasSubstr("'tuner.initial_gains'"));
+  EXPECT_THAT(ErrorOf("[tuner.ift]\nstep_p = 3\n"), HasSubstr("tuner.ift.step_p = 3 is invalid"));
   EXPECT_THAT(ErrorOf("[cost]\nlambda = \"auto\"\n"), HasSubstr("\"calibrated\""));
   EXPECT_THAT(ErrorOf("title = 1\n"), HasSubstr("unknown config key 'title'"));
   EXPECT_THAT(ErrorOf("[simulation\n"), HasSubstr("TOML syntax error"));

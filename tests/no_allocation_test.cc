@@ -6,8 +6,8 @@
 // other tests in the same executable are undisturbed. Each test warms an Experiment and a Trace
 // up, then counts the allocations of one Run() for periods giving N and 2N samples: a count that
 // grew with N would be an allocation in the sample loop. The loop allocates nothing; the whole
-// Run() allocates only what the controller's ValidateGains() does before the loop (the base
-// implementation builds the gain_names() list: one small block), which the test checks too.
+// Run() allocates at most one small block before the loop (ValidateGains() builds no names
+// for valid gains), which the test checks too.
 #include <cstddef>
 #include <cstdlib>
 #include <memory>

@@ -162,7 +162,7 @@ class ZeroTorqueController final : public Controller {
  public:
   explicit ZeroTorqueController(int num_inputs) : m_(num_inputs) {}
   std::string name() const override { return "zero_torque"; }
-  std::vector<std::string> gain_names() const override { return {}; }
+  std::vector<GainSpec> gain_specs() const override { return {}; }
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* /*error*/) const override {
     const Eigen::Index h = input.constraint.f.size();

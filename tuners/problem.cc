@@ -13,7 +13,42 @@ GainBox GainBox::PaperDefault() {
   box.upper.resize(2);
   box.lower << 1.0, 0.01;
   box.upper << 1000.0, 100.0;
+  box.names = {"kp", "kd"};
   return box;
+}
+
+std::string GainBox::name(int i) const {
+  return i < static_cast<int>(names.size()) ? names[static_cast<std::size_t>(i)]
+                                            : fmt::format("rho_{}", i + 1);
+}
+
+bool GainBox::all_log() const {
+  for (bool b : log_scale) {
+    if (!b) return false;
+  }
+  return true;
+}
+
+// All-log boxes take Eigen's array log/exp, the tuners' original arithmetic, so their bits do
+// not depend on whether a box declares its scales.
+GainVector GainBox::ToSearch(const GainVector& rho, bool log) const {
+  if (!log) return rho;
+  if (all_log()) return rho.array().log().matrix();
+  GainVector x = rho;
+  for (int i = 0; i < x.size(); ++i) {
+    if (is_log(i)) x[i] = std::log(rho[i]);
+  }
+  return x;
+}
+
+GainVector GainBox::FromSearch(const GainVector& x, bool log) const {
+  if (!log) return Project(x);
+  if (all_log()) return Project(x.array().exp().matrix());
+  GainVector rho = x;
+  for (int i = 0; i < x.size(); ++i) {
+    if (is_log(i)) rho[i] = std::exp(x[i]);
+  }
+  return Project(rho);
 }
 
 bool GainBox::Contains(const GainVector& rho) const {
@@ -27,11 +62,20 @@ bool GainBox::IsValid(std::string* error) const {
                          lower.size(), upper.size());
     return false;
   }
-  for (Eigen::Index i = 0; i < lower.size(); ++i) {
-    if (!(std::isfinite(lower[i]) && std::isfinite(upper[i]) && lower[i] > 0 &&
-          lower[i] < upper[i])) {
-      *error = fmt::format("gain box [{}] = [{}, {}] is invalid: expected 0 < lower < upper, finite",
-                           i, lower[i], upper[i]);
+  if ((!names.empty() && names.size() != static_cast<std::size_t>(lower.size())) ||
+      (!log_scale.empty() && log_scale.size() != static_cast<std::size_t>(lower.size()))) {
+    *error = fmt::format("gain box of {} gains has {} names and {} scales: expected {} of each "
+                         "(or none)",
+                         lower.size(), names.size(), log_scale.size(), lower.size());
+    return false;
+  }
+  for (int i = 0; i < size(); ++i) {
+    const bool log = is_log(i);
+    if (!(std::isfinite(lower[i]) && std::isfinite(upper[i]) && lower[i] < upper[i] &&
+          (!log || lower[i] > 0))) {
+      *error = fmt::format("gain box of {} = [{}, {}] is invalid: expected finite bounds with "
+                           "{}lower < upper",
+                           name(i), lower[i], upper[i], log ? "0 < " : "");
       return false;
     }
   }
@@ -46,6 +90,7 @@ class SimulatedRunner final : public ExperimentRunner {
   int num_samples() const override { return e_->num_samples(); }
   int num_outputs() const override { return e_->num_constraints(); }
   double sample_time() const override { return e_->options().sample_time; }
+  bool noisy() const override { return e_->options().noise.enabled(); }
   void Run(const ExperimentInput& input, Trace* trace) const override { e_->Run(input, trace); }
 
  private:

@@ -20,14 +20,30 @@
 
 namespace tunebench {
 
-// The box the gains live in (SPEC §6: kP ∈ [1, 1000], kD ∈ [0.01, 100] by default).
+// The box the gains live in (SPEC §6: kP ∈ [1, 1000], kD ∈ [0.01, 100] by default), with the
+// gains' names and scales. Tuners that search "log gains" search log ρ_i for the gains of log
+// scale and ρ_i itself for the others, through ToSearch/FromSearch.
 struct GainBox {
   GainVector lower, upper;
-  static GainBox PaperDefault();
+  std::vector<std::string> names;  // empty: "rho_1", "rho_2", …
+  std::vector<bool> log_scale;     // empty: every gain has log scale
+
+  static GainBox PaperDefault();   // [kp, kd] in [1, 1000] × [0.01, 100]
   int size() const { return static_cast<int>(lower.size()); }
+  std::string name(int i) const;
+  bool all_log() const;
+  bool is_log(int i) const { return log_scale.empty() || log_scale[static_cast<std::size_t>(i)]; }
   GainVector Project(const GainVector& rho) const { return rho.cwiseMax(lower).cwiseMin(upper); }
   bool Contains(const GainVector& rho) const;
+  // Names the entry, its bounds and what was expected; log-scale gains need lower > 0.
   bool IsValid(std::string* error) const;
+
+  // Search coordinates x of ρ: x_i = log ρ_i for log-scale gains when `log`, else ρ_i.
+  GainVector ToSearch(const GainVector& rho, bool log) const;
+  // ρ of search coordinates, projected onto the box (exp(log upper) may round just above it).
+  GainVector FromSearch(const GainVector& x, bool log) const;
+  GainVector SearchLower(bool log) const { return ToSearch(lower, log); }
+  GainVector SearchUpper(bool log) const { return ToSearch(upper, log); }
 };
 
 // What produces a trace from ρ: the simulated closed loop, or a test stand-in.
@@ -37,6 +53,8 @@ class ExperimentRunner {
   virtual int num_samples() const = 0;  // N
   virtual int num_outputs() const = 0;  // h: columns of y and w
   virtual double sample_time() const = 0;
+  // True when experiments carry measurement noise (IFT then needs its third experiment).
+  virtual bool noisy() const { return false; }
   // Must not throw for valid inputs; failures go in trace->status.
   virtual void Run(const ExperimentInput& input, Trace* trace) const = 0;
 };
@@ -84,8 +102,7 @@ class Problem {
   int num_samples() const { return runner_->num_samples(); }
   int num_outputs() const { return runner_->num_outputs(); }
   double sample_time() const { return runner_->sample_time(); }
-  bool noisy() const { return noisy_; }
-  void set_noisy(bool noisy) { noisy_ = noisy; }
+  bool noisy() const { return runner_->noisy(); }  // the runner knows, not the caller
 
   int budget() const { return budget_; }
   int experiments_used() const { return used_; }
@@ -104,7 +121,6 @@ class Problem {
   GainBox box_;
   int budget_;
   int used_ = 0;
-  bool noisy_ = false;
   GainVector best_rho_;
   double best_J_ = std::numeric_limits<double>::infinity();
   std::vector<ExperimentObserver*> observers_;

@@ -22,8 +22,10 @@ std::string ToString(StopReason reason) {
 }
 
 bool TuneOptions::IsValid(std::string* error) const {
-  if (max_iterations < 0) {
-    *error = fmt::format("max_iterations = {} is invalid: expected >= 0", max_iterations);
+  if (max_iterations < kTunerDefault) {
+    *error = fmt::format("max_iterations = {} is invalid: expected >= 0, or {} for the tuner's "
+                         "default",
+                         max_iterations, kTunerDefault);
     return false;
   }
   if (budget < 1) {
@@ -49,13 +51,22 @@ bool Tuner::ReportIteration(const TuneOptions& options, const IterationInfo& inf
   return stop;
 }
 
-TuneSummary Tuner::Tune(Problem& problem, const GainVector& rho0, const TuneOptions& options) {
+bool Tuner::Accepts(const GainBox& /*box*/, std::string* /*error*/) const { return true; }
+
+TuneSummary Tuner::Tune(Problem& problem, const GainVector& rho0, const TuneOptions& given) {
   TuneSummary summary;
   summary.tuner = name();
   summary.initial_rho = rho0;
   summary.final_rho = rho0;
   std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument(error);
+  if (!given.IsValid(&error)) throw std::invalid_argument(error);
+  TuneOptions options = given;
+  if (options.max_iterations < 0) options.max_iterations = default_max_iterations();
+  if (!Accepts(problem.box(), &error)) {
+    summary.reason = StopReason::kFailure;
+    summary.message = name() + " cannot tune this gain space: " + error;
+    return summary;
+  }
   if (!problem.box().Contains(rho0)) {
     throw std::invalid_argument(fmt::format(
         "initial gains [{}] lie outside the gain box [{}] – [{}]",

@@ -2,10 +2,11 @@
 //
 // Modelled on Ceres: options in, a Summary out (never written back into options); a callback
 // sees each iteration and may stop the run. Tuners are made by name from a registry
-// (tuners/registry.h), so configs and the CLI choose them and new tuners plug in without
-// touching callers.
+// (experiments/tuner_registry.h), so configs and the CLI choose them and new tuners plug in
+// without touching callers.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,7 +46,8 @@ class IterationCallback {
 };
 
 struct TuneOptions {
-  int max_iterations = 8;
+  static constexpr int kTunerDefault = -1;
+  int max_iterations = kTunerDefault;  // < 0: the tuner's own default_max_iterations()
   int budget = 1000;                // experiments; the Problem's own budget is a second cap
   double step_tolerance = 0.0;      // stop when ‖Δρ‖ ≤ tol · (‖ρ‖ + tol); 0 disables
   std::uint64_t seed = 0;           // for stochastic tuners
@@ -72,6 +74,13 @@ class Tuner {
  public:
   virtual ~Tuner() = default;
   virtual std::string name() const = 0;
+
+  // Whether this tuner can work on a gain space (its dimension, names, scales). False sets
+  // *error to a sentence naming what it needs; Tune() then fails without running anything.
+  virtual bool Accepts(const GainBox& box, std::string* error) const;
+  // The iteration limit when TuneOptions::max_iterations < 0. Budget-driven tuners (the
+  // default) stop on the budget alone.
+  virtual int default_max_iterations() const { return std::numeric_limits<int>::max(); }
 
   // Validates, times, wires observers, runs DoTune, and turns any exception into kFailure with
   // its message. The summary's experiment count is the Problem's.

@@ -2,6 +2,8 @@
 // sets what it runs; experiments/main.cc calls them all.
 #pragma once
 
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 namespace tunebench {
@@ -21,5 +23,11 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code);
 void RegisterGradientCommand(CLI::App& app, int* exit_code);
 // tune, sweep, merge, rerun
 void RegisterSweepCommands(CLI::App& app, int* exit_code);
+
+// `tunebench --version`: version, git commit, build type, compiler and dependency versions.
+std::string VersionText();
+// When argv[1] is not a subcommand (nor an option), "unknown command 'X'; did you mean 'Y'?"
+// naming the nearest one by edit distance; empty otherwise.
+std::string SuggestSubcommand(const CLI::App& app, int argc, char** argv);
 
 }  // namespace tunebench

@@ -5,6 +5,7 @@
 #include <thread>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "experiments/commands/commands.h"
@@ -12,8 +13,8 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
+#include "experiments/setup/setup.h"
 #include "experiments/studies/landscape.h"
-#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 
@@ -66,28 +67,26 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-figures", *figures, "write the CSV only");
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
-    const LambdaChoice lambda = ResolveLambda(config);
-    const Scenario scenario = BuildScenario(config);
-    const auto runner = MakeSimulatedRunner(std::make_shared<const Experiment>(
-        scenario, std::make_shared<RobustController>(scenario.system), BuildSimulationOptions(config)));
-    const GainBox box = BuildGainBox(config);
-    const int nthreads = *threads > 0 ? *threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    const Landscape land = ComputeLandscape(*runner, lambda.value, box, *points, nthreads);
+    const Setup setup = BuildSetup(config);
+    const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
+                                            setup.gains.box, *points, *threads,
+                                            TerminalProgress("landscape"));
     const std::filesystem::path dir = *out;
     WriteFileAtomically(dir / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
     nlohmann::json result = NewManifest("landscape");
     result["J_star"] = land.best_J;
-    result["rho_star"] = {land.best_rho[0], land.best_rho[1]};
-    result["lambda"] = lambda.value;
+    result["gain_names"] = land.names;
+    result["rho_star"] = std::vector<double>(land.best_rho.data(), land.best_rho.data() + land.best_rho.size());
+    result["lambda"] = setup.lambda.value;
     result["points"] = *points;
     result["experiments"] = land.experiments;
     WriteFileAtomically(dir / "config.toml", ToToml(config));
     result["figures"] = *figures ? DrawFigures("plot_compare.py", dir.string()) : "not drawn";
     result["finished"] = UtcNow();
     WriteFileAtomically(dir / "landscape.json", result.dump(2) + "\n");
-    std::cout << fmt::format("J* = {:.6g} at ρ* = [{:.6g}, {:.6g}] ({} experiments); wrote {}\n",
-                             land.best_J, land.best_rho[0], land.best_rho[1], land.experiments,
-                             (dir / "landscape.csv").string());
+    std::cout << fmt::format("J* = {:.6g} at ρ* = [{}] = [{:.6g}] ({} experiments); wrote {}\n",
+                             land.best_J, fmt::join(land.names, ", "), fmt::join(land.best_rho, ", "),
+                             land.experiments, (dir / "landscape.csv").string());
     *exit_code = kExitOk;
   });
 }

@@ -12,8 +12,8 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_controllers.h"
+#include "experiments/setup/setup.h"
 #include "experiments/tuner_registry.h"
-#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
@@ -25,50 +25,60 @@ struct CompareFlags {
   bool figures = true;
 };
 
-int RunCompare(const CompareFlags& flags) {
-  const Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
-  const GainVector rho0 = BuildInitialGains(config);
-  GainVector tuned;
-  tuned.resize(2);
-  std::string tuned_how;
+// The tuned gains: the user's (--kp/--kd), or iteration 8 of IFT on the config's set-up.
+TunedGains ChooseTunedGains(const CompareFlags& flags, const Config& config, const Setup& setup) {
   if (flags.kp.has_value() != flags.kd.has_value()) {
     throw ConfigError("--kp and --kd go together: give both, or neither to tune by IFT");
   }
+  TunedGains tuned;
   if (flags.kp) {
-    tuned << *flags.kp, *flags.kd;
-    tuned_how = "given by --kp/--kd";
-  } else {
-    // ρ8 of the IFT run (tuner.* of the config, 8 iterations).
-    const LambdaChoice lambda = ResolveLambda(config);
-    const Scenario scenario = BuildScenario(config);
-    auto e = std::make_shared<const Experiment>(
-        scenario, std::make_shared<RobustController>(scenario.system), BuildSimulationOptions(config));
-    const GainBox box = BuildGainBox(config);
-    Problem problem(MakeSimulatedRunner(e), lambda.value, box, config.tuner.budget);
-    TuneOptions options;
-    options.max_iterations = 8;
-    const TuneSummary s = TunerRegistry::Global().Create("ift", config)->Tune(problem, rho0, options);
-    if (s.trace.size() < 9) throw std::runtime_error("the IFT run stopped early: " + s.message);
-    tuned = s.trace[8].rho;
-    tuned_how = fmt::format("iteration 8 of IFT from ρ0 (λ = {:.6g}, a = {:.6g}, p = {})",
-                            lambda.value, config.tuner.ift.step_a, config.tuner.ift.step_p);
-  }
-  for (Eigen::Index i = 0; i < 2; ++i) {
-    if (!(std::isfinite(tuned[i]) && tuned[i] > 0)) {
-      throw ConfigError(fmt::format("--{} = {} is invalid: expected a finite number > 0",
-                                    i == 0 ? "kp" : "kd", tuned[i]));
+    for (const auto& [name, v] : {std::pair{"--kp", *flags.kp}, std::pair{"--kd", *flags.kd}}) {
+      if (!(std::isfinite(v) && v > 0)) {
+        throw ConfigError(fmt::format("{} = {} is invalid: expected a finite number > 0", name, v));
+      }
     }
+    tuned.rho = GainVector(2);
+    tuned.rho << *flags.kp, *flags.kd;
+    tuned.legend = "your gains";
+    tuned.how = "given by --kp/--kd";
+    return tuned;
   }
+  Problem problem = setup.MakeProblem(config.tuner.budget);
+  TuneOptions options;
+  options.max_iterations = 8;
+  const TuneSummary s = TunerRegistry::Global()
+                            .CreateFor("ift", config, setup.gains.box)
+                            ->Tune(problem, setup.gains.initial, options);
+  if (s.trace.size() < 9) throw std::runtime_error("the IFT run stopped early: " + s.message);
+  tuned.rho = s.trace[8].rho;
+  tuned.how = fmt::format("iteration 8 of IFT from ρ0 (λ = {:.6g}, a = {:.6g}, p = {})",
+                          setup.lambda.value, config.tuner.ift.step_a, config.tuner.ift.step_p);
+  return tuned;
+}
+
+int RunComparison(const CompareFlags& flags) {
+  Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
+  if (config.controller.kind != "robust" || config.controller.robust.layout != "shared") {
+    throw ConfigError(fmt::format(
+        "compare-controllers compares the robust controller's [kp, kd] with ARC and the nominal "
+        "controller: controller.kind = \"robust\" with controller.robust.layout = \"shared\" "
+        "expected, got \"{}\" / \"{}\"",
+        config.controller.kind, config.controller.robust.layout));
+  }
+  const Setup setup = BuildSetup(config);
+  const TunedGains tuned = ChooseTunedGains(flags, config, setup);
   std::cout << "tunebench compare-controllers: writing to " << flags.out << "\n";
-  const ComparisonResult result = RunControllerComparison(config, rho0, tuned, flags.out);
+  const ComparisonResult result = RunControllerComparison(config, setup.gains.initial, tuned);
   const std::filesystem::path out = flags.out;
-  WriteFileAtomically(out / "COMPARISON.md",
-                      "# Controller comparison\n\nTuned gains: " + tuned_how + ".\n\n" + result.markdown);
+  WriteComparisonFiles(result, flags.out);
+  WriteFileAtomically(out / "COMPARISON.md", "# Controller comparison\n\nTuned gains: " +
+                                                 tuned.how + ".\n\n" +
+                                                 ComparisonMarkdown(result, config));
   WriteFileAtomically(out / "config.toml", ToToml(config));
   const std::string figures = flags.figures ? DrawFigures("plot_reproduce.py", flags.out) : "not drawn";
   nlohmann::json manifest = NewManifest("compare-controllers");
-  manifest["tuned_gains"] = {tuned[0], tuned[1]};
-  manifest["tuned_how"] = tuned_how;
+  manifest["tuned_gains"] = {{"kp", tuned.rho[0]}, {"kd", tuned.rho[1]}};
+  manifest["tuned_how"] = tuned.how;
   manifest["figures"] = figures;
   manifest["finished"] = UtcNow();
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");
@@ -94,7 +104,7 @@ void RegisterCompareControllersCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--kd", flags->kd, "tuned kD (with --kp)");
   cmd->add_option("--out", flags->out, "output folder")->capture_default_str();
   cmd->add_flag("!--no-figures", flags->figures, "write CSVs and the table only");
-  cmd->callback([flags, exit_code] { *exit_code = RunCompare(*flags); });
+  cmd->callback([flags, exit_code] { *exit_code = RunComparison(*flags); });
 }
 
 }  // namespace tunebench

@@ -12,6 +12,7 @@
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
 #include "experiments/io/trace_csv.h"
+#include "experiments/setup/setup.h"
 #include "lib/sim/cost.h"
 
 namespace tunebench {
@@ -20,51 +21,80 @@ namespace {
 struct SimulateFlags {
   std::string config_path;
   std::optional<double> kp, kd;
+  std::vector<double> gains;
   std::string lambda;
   std::string controller;
   std::string out;
   bool json = false;
   bool print_config = false;
+  bool print_gains = false;
 };
 
-int RunSimulate(const SimulateFlags& flags) {
+// Lambda from --lambda: a number >= 0 or "calibrated".
+LambdaSetting ParseLambdaFlag(const std::string& text) {
+  if (text == "calibrated") return LambdaSetting{true, 0.0};
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty()) {
+    throw ConfigError(fmt::format(
+        "--lambda = \"{}\" is invalid: expected a number >= 0 or \"calibrated\"", text));
+  }
+  return LambdaSetting{false, value};
+}
+
+// The config with the flags applied; --kp/--kd only where they mean something.
+Config ApplyFlags(const SimulateFlags& flags) {
   Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
+  if (!flags.controller.empty()) config.controller.kind = flags.controller;
+  if ((flags.kp || flags.kd) && config.controller.kind != "robust") {
+    throw ConfigError(fmt::format(
+        "--kp/--kd set the robust controller's gains; controller '{}' has other gains: give them "
+        "with --gains (see --print-gains)",
+        config.controller.kind));
+  }
   if (flags.kp) config.controller.kp = *flags.kp;
   if (flags.kd) config.controller.kd = *flags.kd;
-  if (!flags.controller.empty()) config.controller.kind = flags.controller;
-  if (!flags.lambda.empty()) {
-    if (flags.lambda == "calibrated") {
-      config.cost.lambda = LambdaSetting{true, 0.0};
-    } else {
-      std::size_t used = 0;
-      double value = 0;
-      try {
-        value = std::stod(flags.lambda, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != flags.lambda.size()) {
-        throw ConfigError(fmt::format(
-            "--lambda = \"{}\" is invalid: expected a number >= 0 or \"calibrated\"", flags.lambda));
-      }
-      config.cost.lambda = LambdaSetting{false, value};
-    }
-  }
+  if (!flags.gains.empty()) config.controller.gains = flags.gains;
+  if (!flags.lambda.empty()) config.cost.lambda = ParseLambdaFlag(flags.lambda);
   Validate(config);
+  return config;
+}
+
+std::string GainTable(const Controller& controller) {
+  std::string out = fmt::format("controller '{}' gains (name, unit, value, default box, start box):\n",
+                                controller.name());
+  for (const GainSpec& g : controller.gain_specs()) {
+    out += fmt::format("  {:10s} {:5s} {:<10g} [{:g}, {:g}]  [{:g}, {:g}]  {}{}\n", g.name, g.unit,
+                       g.value, g.lower, g.upper, g.start_lower, g.start_upper, g.description,
+                       g.log_scale ? "" : " (linear scale)");
+  }
+  return out;
+}
+
+int RunSimulate(const SimulateFlags& flags) {
+  const Config config = ApplyFlags(flags);
   if (flags.print_config) {
     std::cout << ToToml(config);
     return kExitOk;
   }
-
-  const Scenario scenario = BuildScenario(config);
-  const auto controller = BuildController(config, scenario);
-  const Experiment experiment(scenario, controller, BuildSimulationOptions(config));
-  const LambdaChoice lambda = ResolveLambda(config);
+  const Setup setup = BuildSetup(config);
+  const Scenario& scenario = setup.scenario;
+  const auto& controller = setup.controller;
+  const LambdaChoice& lambda = setup.lambda;
+  if (flags.print_gains) {
+    std::cout << GainTable(*controller);
+    return kExitOk;
+  }
 
   ExperimentInput input;
-  input.gains = BuildGains(config, *controller);
+  input.gains = setup.gains.all_gains;
   const auto start = std::chrono::steady_clock::now();
-  const Trace trace = experiment.Run(input);
+  const Trace trace = setup.experiment->Run(input);
   const double wall_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   const CostParts parts = ComputeCostParts(trace);
@@ -75,8 +105,11 @@ int RunSimulate(const SimulateFlags& flags) {
   summary["J"] = ok ? nlohmann::json(J) : nlohmann::json(nullptr);  // JSON has no +inf
   summary["J_tracking"] = ok ? nlohmann::json(parts.tracking) : nlohmann::json(nullptr);
   summary["J_effort"] = ok ? nlohmann::json(parts.effort) : nlohmann::json(nullptr);
-  summary["kp"] = config.controller.kp;
-  summary["kd"] = config.controller.kd;
+  summary["gains"] = nlohmann::json::object();
+  const auto names = controller->gain_names();
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    summary["gains"][names[i]] = input.gains[static_cast<Eigen::Index>(i)];
+  }
   summary["lambda"] = lambda.value;
   summary["lambda_calibrated"] = lambda.calibrated;
   summary["controller"] = controller->name();
@@ -136,8 +169,12 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
                   "TOML config file; keys not given keep the built-in defaults (the paper's "
                   "scenario). See --print-config.")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--kp", flags->kp, "proportional gain kP > 0 (overrides controller.kp)");
-  cmd->add_option("--kd", flags->kd, "derivative gain kD > 0 (overrides controller.kd)");
+  cmd->add_option("--kp", flags->kp, "robust controller: kP > 0 (overrides controller.kp)");
+  cmd->add_option("--kd", flags->kd, "robust controller: kD > 0 (overrides controller.kd)");
+  cmd->add_option("--gains", flags->gains,
+                  "every gain of the controller in its order, comma-separated (overrides "
+                  "controller.gains; see --print-gains)")
+      ->delimiter(',');
   cmd->add_option("--lambda", flags->lambda,
                   "effort weight λ >= 0 of J, or \"calibrated\" (overrides cost.lambda)");
   cmd->add_option("--controller", flags->controller,
@@ -148,6 +185,8 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--json", flags->json, "print one JSON object with the result on stdout");
   cmd->add_flag("--print-config", flags->print_config,
                 "print the effective configuration as documented TOML and exit");
+  cmd->add_flag("--print-gains", flags->print_gains,
+                "print the controller's gains (names, units, values, default boxes) and exit");
   cmd->callback([flags, exit_code] { *exit_code = RunSimulate(*flags); });
 }
 

@@ -3,8 +3,10 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "experiments/commands/commands.h"
 #include "experiments/sweep/sweep.h"
@@ -42,19 +44,38 @@ void RegisterSweepCommands(CLI::App& app, int* exit_code) {
     auto config_path = std::make_shared<std::string>();
     auto out = std::make_shared<std::string>();
     auto tuner = std::make_shared<std::string>();
-    CLI::App* cmd = app.add_subcommand("tune", "One tuning run (tuner.kind from ρ0 = tuner.initial_gains) into a run folder.");
+    auto controller = std::make_shared<std::string>();
+    auto budget = std::make_shared<int>(0);
+    auto iterations = std::make_shared<std::optional<int>>();
+    CLI::App* cmd = app.add_subcommand(
+        "tune", "One tuning run (tuner.kind on the configured controller's gains, from ρ0) into a "
+                "run folder.");
     cmd->add_option("--config", *config_path, "TOML config")->check(CLI::ExistingFile);
     cmd->add_option("--tuner", *tuner, "overrides tuner.kind (see `tunebench tuners`)");
+    cmd->add_option("--controller", *controller,
+                    "overrides controller.kind: robust | arc (its gains kappa, k1, k2, epsilon)");
+    cmd->add_option("--budget", *budget, "overrides tuner.budget (experiments)")
+        ->check(CLI::Range(1, 100000000));
+    cmd->add_option("--max-iterations", *iterations,
+                    "overrides tuner.max_iterations (default: the tuner's own; ift: 8)")
+        ->check(CLI::Range(0, 100000000));
     cmd->add_option("--out", *out, "run folder (default notebooks-data/results/runs/<run id>)");
     cmd->callback([=] {
       Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
       if (!tuner->empty()) config.tuner.kind = *tuner;
+      if (!controller->empty()) config.controller.kind = *controller;
+      if (*budget > 0) config.tuner.budget = *budget;
+      if (*iterations) config.tuner.max_iterations = **iterations;
       Validate(config);
       const std::string dir = out->empty() ? "notebooks-data/results/runs/" + RunId(config) : *out;
       const TuningRunResult r = RunTuning(config, dir);
-      std::cout << fmt::format("{}: {} after {} experiments, best J = {:.6g} at [{:.6g}, {:.6g}]\n  run folder: {}\n",
-                               r.tuner, r.reason, r.experiments, r.best_J, r.best_rho[0],
-                               r.best_rho[1], dir);
+      std::vector<std::string> best;
+      for (std::size_t i = 0; i < r.gain_names.size(); ++i) {
+        best.push_back(fmt::format("{} = {:.6g}", r.gain_names[i], r.best_rho[static_cast<Eigen::Index>(i)]));
+      }
+      std::cout << fmt::format("{}: {} after {} experiments, best J = {:.6g} at {}\n  {}\n  run folder: {}\n",
+                               r.tuner, r.reason, r.experiments, r.best_J, fmt::join(best, ", "),
+                               r.message, dir);
       *exit_code = r.reason == "failure" ? kExitRunFailed : kExitOk;
     });
   }

@@ -1,5 +1,6 @@
 #include "experiments/config/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -9,12 +10,7 @@
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
-#include "lib/control/arc_controller.h"
-#include "lib/control/robust_controller.h"
-#include "lib/model/two_link_constraints.h"
-#include "lib/model/two_link_manipulator.h"
-#include "lib/model/uncertainty.h"
-#include "lib/sim/cost.h"
+#include "lib/sim/experiment.h"
 
 namespace tunebench {
 namespace {
@@ -140,6 +136,26 @@ class TomlReader {
     }
   }
 
+  template <class E>
+  void Choice(std::string_view key, E* value, const std::vector<std::pair<std::string, E>>& choices,
+              std::string_view) {
+    const toml::node* node = Find(key);
+    if (node == nullptr) return;
+    std::vector<std::string> quoted;
+    for (const auto& [name, e] : choices) quoted.push_back("\"" + name + "\"");
+    const std::string expected = fmt::format("one of {}", fmt::join(quoted, ", "));
+    const auto* s = node->as_string();
+    if (s == nullptr) WrongType(key, *node, expected);
+    for (const auto& [name, e] : choices) {
+      if (s->get() == name) {
+        *value = e;
+        return;
+      }
+    }
+    throw ConfigError(fmt::format("{}: config key '{}' = {} is invalid: expected {}", source_, key,
+                                  NodeRepr(*node), expected));
+  }
+
   // Every key in the file must be one that was visited.
   void RejectUnknownKeys() const { Walk(root_, ""); }
 
@@ -187,10 +203,13 @@ class TomlReader {
   std::set<std::string> sections_;
 };
 
-// Writes each visited key as TOML, with its documentation as a comment.
+// Writes each visited key as TOML, with its documentation as a comment; or, canonical, only
+// sorted "dotted.key = value" lines (what run ids hash: values, not wording or order).
 class TomlWriter {
  public:
+  explicit TomlWriter(bool canonical = false) : canonical_(canonical) {}
   void Section(std::string_view name, std::string_view doc) {
+    if (canonical_) return;
     out_ << "\n[" << name << "]\n# " << doc << "\n";
     section_ = std::string(name);
   }
@@ -222,15 +241,33 @@ class TomlWriter {
   void Field(std::string_view key, const LambdaSetting* v, std::string_view doc) {
     Line(key, v->calibrated ? std::string("\"calibrated\"") : Number(v->value), doc);
   }
-  std::string str() const { return out_.str(); }
+  template <class E>
+  void Choice(std::string_view key, const E* v, const std::vector<std::pair<std::string, E>>& choices,
+              std::string_view doc) {
+    Line(key, Quote(ChoiceName(*v, choices)), doc);
+  }
+  std::string str() const {
+    if (!canonical_) return out_.str();
+    std::vector<std::string> lines = canonical_lines_;
+    std::sort(lines.begin(), lines.end());
+    std::string text;
+    for (const std::string& line : lines) text += line + "\n";
+    return text;
+  }
 
- private:
   static std::string Number(double x) {
     if (std::isnan(x)) return "nan";
     if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
     std::string s = fmt::format("{}", x);
     if (s.find_first_of(".eE") == std::string::npos) s += ".0";  // keep it a TOML float
     return s;
+  }
+  template <class E>
+  static std::string ChoiceName(E v, const std::vector<std::pair<std::string, E>>& choices) {
+    for (const auto& [name, e] : choices) {
+      if (e == v) return name;
+    }
+    return "?";
   }
   static std::string Quote(const std::string& s) {
     std::string q = "\"";
@@ -241,22 +278,37 @@ class TomlWriter {
     return q + "\"";
   }
   void Line(std::string_view key, const std::string& value, std::string_view doc) {
+    if (canonical_) {
+      canonical_lines_.push_back(std::string(key) + " = " + value);
+      return;
+    }
     const std::string name(key.substr(section_.size() + 1));
     out_ << name << " = " << value << "  # " << doc << "\n";
   }
+
+ private:
+  bool canonical_;
+  std::vector<std::string> canonical_lines_;
   std::ostringstream out_;
   std::string section_;
 };
 
 // The writer takes const pointers; VisitConfig hands out mutable ones.
-struct ConstWriterAdapter {
-  TomlWriter& writer;
+template <class Writer>
+struct ConstAdapter {
+  Writer& writer;
   void Section(std::string_view n, std::string_view d) { writer.Section(n, d); }
   template <class T>
   void Field(std::string_view key, T* v, std::string_view doc) {
     writer.Field(key, static_cast<const T*>(v), doc);
   }
+  template <class E>
+  void Choice(std::string_view key, E* v, const std::vector<std::pair<std::string, E>>& choices,
+              std::string_view doc) {
+    writer.Choice(key, static_cast<const E*>(v), choices, doc);
+  }
 };
+
 
 void RequireOneOf(const std::string& key, const std::string& value,
                   const std::vector<std::string>& allowed) {
@@ -316,13 +368,22 @@ Config LoadConfig(const std::string& path) {
 
 std::string ToToml(const Config& config) {
   TomlWriter writer;
-  ConstWriterAdapter adapter{writer};
+  ConstAdapter<TomlWriter> adapter{writer};
   VisitConfig(adapter, const_cast<Config&>(config));  // the adapter only reads
   return "# tunebench configuration (every key, with its default or effective value)\n" +
          writer.str();
 }
 
-void Validate(const Config& c) {
+std::string CanonicalValues(const Config& config) {
+  TomlWriter writer(/*canonical=*/true);
+  ConstAdapter<TomlWriter> adapter{writer};
+  VisitConfig(adapter, const_cast<Config&>(config));  // the adapter only reads
+  return writer.str();
+}
+
+namespace {
+
+void ValidateScenario(const Config& c) {
   const auto& s = c.scenario;
   RequireOneOf("scenario.system", s.system, {"two_link"});
   RequireOneOf("scenario.constraint", s.constraint, {"link2_horizontal", "swinging_link"});
@@ -352,6 +413,10 @@ void Validate(const Config& c) {
     for (double b : u.bounds) RequireNonNegative("scenario.uncertainty.bounds", b);
   }
 
+}
+
+void ValidateSimulation(const Config& c) {
+  const auto& s = c.scenario;
   const auto& sim = c.simulation;
   RequirePositive("simulation.sample_time", sim.sample_time);
   RequireOneOf("simulation.mode", sim.mode, {"digital", "continuous"});
@@ -370,7 +435,12 @@ void Validate(const Config& c) {
          "\"digital\" when noise.sigma_y or noise.sigma_ydot > 0 (noise is sampled)");
   }
 
+}
+
+void ValidateController(const Config& c) {
   RequireOneOf("controller.kind", c.controller.kind, {"robust", "nominal", "arc"});
+  for (double g : c.controller.gains) RequirePositive("controller.gains", g);
+  RequireOneOf("controller.robust.layout", c.controller.robust.layout, {"shared", "per_constraint"});
   RequirePositive("controller.kp", c.controller.kp);
   RequirePositive("controller.kd", c.controller.kd);
   const auto& arc = c.controller.arc;
@@ -379,54 +449,55 @@ void Validate(const Config& c) {
   RequirePositive("controller.arc.k2", arc.k2);
   RequirePositive("controller.arc.alpha0", arc.alpha0);
   RequirePositive("controller.arc.epsilon", arc.epsilon);
+  if (!(std::isfinite(arc.box_factor) && arc.box_factor > 1)) {
+    Fail("controller.arc.box_factor", Repr(arc.box_factor), "a finite number > 1");
+  }
   {
-    const std::size_t h = s.constraint == "swinging_link" ? 2 : 1;
+    const std::size_t h = c.scenario.constraint == "swinging_link" ? 2 : 1;
     if (!arc.P.empty()) RequireFiniteVector("controller.arc.P", arc.P, h * h);
   }
 
+}
+
+void ValidateTuner(const Config& c) {
   const auto& t = c.tuner;
-  RequireFiniteVector("tuner.initial_gains", t.initial_gains, 2);
-  if (t.max_iterations < 0) Fail("tuner.max_iterations", std::to_string(t.max_iterations), "an integer >= 0");
+  for (double g : t.initial_gains) {
+    if (!std::isfinite(g)) Fail("tuner.initial_gains", Repr(g), "finite numbers");
+  }
+  if (t.max_iterations < TuneOptions::kTunerDefault) {
+    Fail("tuner.max_iterations", std::to_string(t.max_iterations),
+         "an integer >= 0, or -1 for the tuner's default");
+  }
   if (t.budget < 1) Fail("tuner.budget", std::to_string(t.budget), "an integer >= 1");
   RequireNonNegative("tuner.step_tolerance", t.step_tolerance);
-  for (const auto& [key, box] : {std::pair{"tuner.box_kp", &t.box_kp}, std::pair{"tuner.box_kd", &t.box_kd}}) {
-    RequireFiniteVector(key, *box, 2);
-    if (!((*box)[0] > 0 && (*box)[0] < (*box)[1])) {
-      Fail(key, fmt::format("[{}]", fmt::join(*box, ", ")), "[lower, upper] with 0 < lower < upper");
+  for (const auto& [key, values] : {std::pair{"tuner.gains.lower", &t.gains.lower},
+                                    std::pair{"tuner.gains.upper", &t.gains.upper},
+                                    std::pair{"tuner.gains.start_lower", &t.gains.start_lower},
+                                    std::pair{"tuner.gains.start_upper", &t.gains.start_upper}}) {
+    for (double g : *values) {
+      if (!std::isfinite(g)) Fail(key, Repr(g), "finite numbers");
     }
   }
-  const std::vector<double>* bounds[2] = {&t.box_kp, &t.box_kd};
-  for (int i = 0; i < 2; ++i) {
-    const double g = t.initial_gains[static_cast<std::size_t>(i)];
-    if (!(g >= (*bounds[i])[0] && g <= (*bounds[i])[1])) {
-      Fail("tuner.initial_gains", fmt::format("[{}]", fmt::join(t.initial_gains, ", ")),
-           fmt::format("gains inside tuner.box_kp / tuner.box_kd (entry {} is outside [{}, {}])", i,
-                       (*bounds[i])[0], (*bounds[i])[1]));
-    }
+  for (const std::string& scale : t.gains.scale) {
+    RequireOneOf("tuner.gains.scale", scale, {"log", "linear"});
   }
-  RequirePositive("tuner.ift.step_a", t.ift.step_a);
-  if (t.ift.step_p < 0 || t.ift.step_p > 2) Fail("tuner.ift.step_p", std::to_string(t.ift.step_p), "0, 1 or 2");
-  RequireNonNegative("tuner.ift.regularization", t.ift.regularization);
-  RequirePositive("tuner.ift.injection_scale", t.ift.injection_scale);
-  RequireOneOf("tuner.ift.gradient", t.ift.gradient, {"corrected", "paper"});
-  RequireOneOf("tuner.ift.third_experiment", t.ift.third_experiment, {"auto", "always", "never"});
+  // Every tuner's options, with the messages of their own IsValid (which name the key).
+  std::string error;
+  NloptTuner::Options nlopt = t.nlopt;
+  nlopt.algorithm = NloptTuner::Options{}.algorithm;  // the algorithm comes from tuner.kind
+  CeresTuner::Options ceres = t.ceres;
+  ceres.method = CeresTuner::Options{}.method;        // the method comes from tuner.kind
+  if (!t.ift.IsValid(&error) || !nlopt.IsValid(&error) || !ceres.IsValid(&error) ||
+      !t.spsa.IsValid(&error) || !t.random.IsValid(&error)) {
+    throw ConfigError(error);
+  }
+}
 
+void ValidateCompare(const Config& c) {
   const auto& cmp = c.compare;
   if (cmp.repetitions < 1) Fail("compare.repetitions", std::to_string(cmp.repetitions), "an integer >= 1");
   if (cmp.budget < 1) Fail("compare.budget", std::to_string(cmp.budget), "an integer >= 1");
   if (cmp.grid_points < 3) Fail("compare.grid_points", std::to_string(cmp.grid_points), "an integer >= 3");
-  for (const auto& [key, box] : {std::pair{"compare.start_box_kp", &cmp.start_box_kp},
-                                 std::pair{"compare.start_box_kd", &cmp.start_box_kd}}) {
-    RequireFiniteVector(key, *box, 2);
-    if (!((*box)[0] > 0 && (*box)[0] <= (*box)[1])) {
-      Fail(key, fmt::format("[{}]", fmt::join(*box, ", ")), "[lower, upper] with 0 < lower <= upper");
-    }
-  }
-  if (!(cmp.start_box_kp[0] >= t.box_kp[0] && cmp.start_box_kp[1] <= t.box_kp[1] &&
-        cmp.start_box_kd[0] >= t.box_kd[0] && cmp.start_box_kd[1] <= t.box_kd[1])) {
-    Fail("compare.start_box_kp", fmt::format("[{}]", fmt::join(cmp.start_box_kp, ", ")),
-         "start boxes inside tuner.box_kp / tuner.box_kd");
-  }
   RequireNonNegative("compare.noise_fraction", cmp.noise_fraction);
   if (cmp.targets.empty()) Fail("compare.targets", "[]", "at least one target");
   for (double g : cmp.targets) RequirePositive("compare.targets", g);
@@ -435,160 +506,24 @@ void Validate(const Config& c) {
     if (!(b >= 1 && b == std::floor(b))) Fail("compare.budgets", Repr(b), "integers >= 1");
   }
 
+}
+
+void ValidateCost(const Config& c) {
   if (!c.cost.lambda.calibrated) RequireNonNegative("cost.lambda", c.cost.lambda.value);
   RequirePositive("cost.calibration_target", c.cost.calibration_target);
   RequireFiniteVector("cost.calibration_gains", c.cost.calibration_gains, 2);
   for (double g : c.cost.calibration_gains) RequirePositive("cost.calibration_gains", g);
 }
 
-Scenario BuildScenario(const Config& config) {
-  Validate(config);
-  const auto& s = config.scenario;
-  Scenario scenario;
-  scenario.name = s.constraint;
-  TwoLinkManipulator::Options arm;
-  arm.l1 = s.two_link.l1;
-  arm.l2 = s.two_link.l2;
-  arm.g = s.two_link.g;
-  arm.m1_nominal = s.two_link.m1;
-  arm.m2_nominal = s.two_link.m2;
-  scenario.system = std::make_shared<TwoLinkManipulator>(arm);
-  if (s.constraint == "link2_horizontal") {
-    scenario.constraint = std::make_shared<LinkTwoHorizontalConstraint>();
-  } else {
-    scenario.constraint = std::make_shared<SwingingLinkConstraint>(s.swinging_link.amplitude,
-                                                                   s.swinging_link.frequency);
-  }
-  const auto& u = s.uncertainty;
-  if (u.kind == "paper") {
-    scenario.uncertainty = SinusoidalUncertainty::Paper();
-  } else if (u.kind == "none") {
-    scenario.uncertainty = std::make_shared<NoUncertainty>();
-  } else if (u.kind == "sinusoid") {
-    std::vector<SinusoidalUncertainty::Term> terms;
-    for (std::size_t i = 0; i < u.frequency.size(); ++i) {
-      terms.push_back({u.sin_amplitude[i], u.cos_amplitude[i], u.frequency[i]});
-    }
-    scenario.uncertainty = std::make_shared<SinusoidalUncertainty>(std::move(terms));
-  } else if (u.kind == "constant") {
-    scenario.uncertainty = std::make_shared<ConstantOffsetUncertainty>(u.offsets);
-  } else {
-    scenario.uncertainty = MakeRandomOffsetUncertainty(u.bounds, u.seed);
-  }
-  scenario.q0 = Eigen::Map<const Eigen::VectorXd>(s.initial_q.data(), 2);
-  scenario.qdot0 = Eigen::Map<const Eigen::VectorXd>(s.initial_qdot.data(), 2);
-  scenario.period = s.period;
-  std::string error;
-  if (!scenario.IsValid(&error)) throw ConfigError(error);
-  return scenario;
-}
+}  // namespace
 
-SimulationOptions BuildSimulationOptions(const Config& config) {
-  Validate(config);
-  SimulationOptions o;
-  o.sample_time = config.simulation.sample_time;
-  o.mode = config.simulation.mode == "digital" ? ControlMode::kDigital : ControlMode::kContinuous;
-  o.integrator = config.simulation.integrator == "rk4" ? IntegratorKind::kRk4 : IntegratorKind::kDopri5;
-  o.absolute_tolerance = config.simulation.absolute_tolerance;
-  o.relative_tolerance = config.simulation.relative_tolerance;
-  o.velocity_bound = config.simulation.velocity_bound;
-  o.noise.sigma_y = config.noise.sigma_y;
-  o.noise.sigma_ydot = config.noise.sigma_ydot;
-  o.noise.seed = config.noise.seed;
-  std::string error;
-  if (!o.IsValid(&error)) throw ConfigError(error);
-  return o;
-}
-
-std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario) {
-  Validate(config);
-  // To add a controller: implement lib/control/Controller and add its name here and in Validate.
-  if (config.controller.kind == "robust") return std::make_shared<RobustController>(scenario.system);
-  if (config.controller.kind == "arc") return BuildArcController(config, scenario);
-  return std::make_shared<NominalController>(scenario.system);
-}
-
-std::shared_ptr<const Controller> BuildArcController(const Config& config,
-                                                     const Scenario& scenario) {
-  const auto& c = config.controller.arc;
-  ArcController::Options o;
-  o.kappa = c.kappa;
-  o.k1 = c.k1;
-  o.k2 = c.k2;
-  o.alpha0 = c.alpha0;
-  o.epsilon = c.epsilon;
-  const int h = scenario.constraint->num_constraints();
-  if (!c.P.empty()) {
-    o.P = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        c.P.data(), h, h);
-  }
-  std::string error;
-  if (!o.IsValid(h, &error)) throw ConfigError("config key " + error);
-  return std::make_shared<ArcController>(scenario.system, h, o);
-}
-
-GainVector BuildGains(const Config& config, const Controller& controller) {
-  GainVector gains(controller.num_gains());
-  if (controller.num_gains() == 2) gains << config.controller.kp, config.controller.kd;
-  return gains;
-}
-
-GainBox BuildGainBox(const Config& config) {
-  Validate(config);
-  GainBox box;
-  box.lower.resize(2);
-  box.upper.resize(2);
-  box.lower << config.tuner.box_kp[0], config.tuner.box_kd[0];
-  box.upper << config.tuner.box_kp[1], config.tuner.box_kd[1];
-  return box;
-}
-
-GainVector BuildInitialGains(const Config& config) {
-  Validate(config);
-  GainVector rho0;
-  rho0.resize(2);
-  rho0 << config.tuner.initial_gains[0], config.tuner.initial_gains[1];
-  return rho0;
-}
-
-LambdaChoice ResolveLambda(const Config& config) {
-  LambdaChoice choice;
-  if (!config.cost.lambda.calibrated) {
-    choice.value = config.cost.lambda.value;
-    choice.how = fmt::format("cost.lambda = {} (given)", Repr(choice.value));
-    return choice;
-  }
-  const Scenario scenario = BuildScenario(config);
-  Experiment experiment(scenario, std::make_shared<RobustController>(scenario.system),
-                        BuildSimulationOptions(config));
-  ExperimentInput input;
-  input.gains.resize(2);
-  input.gains << config.cost.calibration_gains[0], config.cost.calibration_gains[1];
-  const Trace trace = experiment.Run(input);
-  if (!trace.status.ok()) {
-    throw ConfigError(fmt::format(
-        "cost.lambda = \"calibrated\" failed: the calibration experiment at cost.calibration_gains "
-        "= [{}, {}] did not complete ({})",
-        Repr(input.gains[0]), Repr(input.gains[1]), trace.status.message));
-  }
-  const CostParts parts = ComputeCostParts(trace);
-  const double target = config.cost.calibration_target;
-  choice.value = (target - parts.tracking) / parts.effort;
-  choice.calibrated = true;
-  choice.tracking = parts.tracking;
-  choice.effort = parts.effort;
-  if (!(choice.value >= 0) || !std::isfinite(choice.value)) {
-    Fail("cost.calibration_target", Repr(target),
-         fmt::format("a value >= the tracking part {} of J at the calibration gains, so that "
-                     "λ = (target − tracking)/effort >= 0",
-                     Repr(parts.tracking)));
-  }
-  choice.how = fmt::format(
-      "calibrated: λ = (J_target − J_track)/J_effort = ({} − {:.6g})/{:.6g} so that "
-      "J([{}, {}]) = {}",
-      Repr(target), parts.tracking, parts.effort, Repr(input.gains[0]), Repr(input.gains[1]),
-      Repr(target));
-  return choice;
+void Validate(const Config& c) {
+  ValidateScenario(c);
+  ValidateSimulation(c);
+  ValidateController(c);
+  ValidateTuner(c);
+  ValidateCompare(c);
+  ValidateCost(c);
 }
 
 }  // namespace tunebench

@@ -1,6 +1,6 @@
 // The configuration of an experiment, as read from and written to TOML.
 //
-// Plain data with in-class defaults equal to the paper's scenario (SPEC §4), and one visitor
+// Plain data with in-class defaults equal to the paper's scenario (docs/model.md), and one visitor
 // (VisitConfig) that lists every key once: the reader, the writer and the documentation of the
 // default file (`tunebench simulate --print-config`) all walk it, so they cannot disagree.
 #pragma once
@@ -10,12 +10,15 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
-#include "lib/control/controller.h"
-#include "lib/sim/experiment.h"
-#include "lib/sim/scenario.h"
-#include "tuners/problem.h"
+#include "tuners/ceres/ceres_tuner.h"
+#include "tuners/ift/ift_tuner.h"
+#include "tuners/nlopt/nlopt_tuner.h"
+#include "tuners/random_search/random_search_tuner.h"
+#include "tuners/spsa/spsa_tuner.h"
 
 namespace tunebench {
 
@@ -34,61 +37,33 @@ struct LambdaSetting {
 struct Config {
   struct Tuner {
     std::string kind = "ift";
-    std::vector<double> initial_gains = {40.0, 0.1};  // ρ0 (SPEC §9)
-    int max_iterations = 8;
+    std::vector<double> initial_gains;  // ρ0; [] = the controller's configured gains
+    int max_iterations = TuneOptions::kTunerDefault;  // < 0: the tuner's own (ift: 8)
     int budget = 1000;
     double step_tolerance = 0.0;
     std::uint64_t seed = 0;
-    std::vector<double> box_kp = {1.0, 1000.0};
-    std::vector<double> box_kd = {0.01, 100.0};
-    struct Ift {
-      // 10^-0.5: the best of `tunebench reproduce --calibrate`'s scan against the paper's
-      // reported iteration-8 point (see the reproduction REPORT.md).
-      double step_a = 0.31622776601683794;
-      int step_p = 2;
-      bool gauss_newton = true;
-      double regularization = 0.0;
-      double injection_scale = 1.0;
-      std::string gradient = "corrected";
-      std::string third_experiment = "auto";
-    } ift;
-    struct Nlopt {  // tuner.kind = "nlopt-<algorithm>"
-      bool log_gains = true;
-      double initial_step = 0.1;
-      double xtol_rel = 1e-6;
-      double ftol_rel = 0.0;
-    } nlopt;
-    struct Ceres {  // tuner.kind = "ceres-lm" | "ceres-dogleg"
-      double relative_step = 1e-7;  // from the measured gradient check (tuners/ceres/ceres_tuner.h)
-      bool central_differences = false;
-      bool log_gains = true;
-      double function_tolerance = 1e-6;
-      double gradient_tolerance = 1e-10;
-      double parameter_tolerance = 1e-8;
-    } ceres;
-    struct Spsa {
-      double a = 0.0;           // <= 0: automatic, first step ≈ first_step
-      double first_step = 0.5;  // log units; 0.5 converged far faster than 0.1 in the tests
-      double c = 0.1;
-      double A = -1.0;          // < 0: 0.1 × budget/2
-      double alpha = 0.602;
-      double gamma = 0.101;
-      double max_log_step = 1.0;
-      bool measure_J = false;
-    } spsa;
-    struct RandomSearch {
-      bool include_initial = true;
-    } random;
+    // The gain space: which of the controller's gains are tuned, in what box, on what scale, and
+    // where random starts are drawn. Every [] takes the controller's declaration.
+    struct Gains {
+      std::vector<std::string> names;
+      std::vector<double> lower, upper;
+      std::vector<std::string> scale;  // "log" | "linear" per gain
+      std::vector<double> start_lower, start_upper;
+    } gains;
+    // Each tuner's options, declared once in its Options struct (VisitFields).
+    IftTuner::Options ift;
+    NloptTuner::Options nlopt;  // algorithm: from tuner.kind
+    CeresTuner::Options ceres;  // method: from tuner.kind
+    SpsaTuner::Options spsa;
+    RandomSearchTuner::Options random;
   } tuner;
 
   struct Compare {  // `tunebench compare`: tuners × repetitions on one budget
     std::vector<std::string> tuners;  // empty: every registered tuner
     int repetitions = 15;
     int budget = 300;
-    std::vector<double> start_box_kp = {20.0, 80.0};  // ρ0 log-uniform in this box
-    std::vector<double> start_box_kd = {0.05, 0.2};
     std::uint64_t seed = 0;
-    double noise_fraction = 0.05;  // --noise: σ = this × RMS(y) at the paper's ρ0
+    double noise_fraction = 0.05;  // --noise: σ = this × RMS(y) at ρ0
     std::vector<double> targets = {1e-1, 1e-2, 1e-3};
     std::vector<double> budgets = {10, 30, 100, 300};
     int grid_points = 60;
@@ -132,20 +107,49 @@ struct Config {
 
   struct Controller {
     std::string kind = "robust";
+    std::vector<double> gains;  // the gains it runs with untuned; [] = each gain's value below
     double kp = 40.0;
     double kd = 0.1;
-    struct Arc {  // ../shared/ARC.md defaults for the two-link example
+    struct Robust {
+      std::string layout = "shared";  // "shared" [kp, kd] | "per_constraint" [kp_1, kd_1, …]
+    } robust;
+    struct Arc {  // the ARC reconstruction's defaults for the two-link example (docs/arc.md)
       std::vector<double> P;  // h × h row-major; empty = identity
       double kappa = 5.0, k1 = 1.0, k2 = 0.1, alpha0 = 0.1, epsilon = 0.1;
+      double box_factor = 10.0;
     } arc;
   } controller;
 
   struct Cost {
     LambdaSetting lambda;
-    double calibration_target = 2.52;  // the paper's J(ρ0) (SPEC §9)
+    double calibration_target = 2.52;  // the paper's J(ρ0) (docs/cost.md)
     std::vector<double> calibration_gains = {40.0, 0.1};
   } cost;
 };
+
+// Hands a tuner's VisitFields(v) keys under a section ("step_a" → "tuner.ift.step_a").
+template <class Visitor>
+struct PrefixedVisitor {
+  Visitor& v;
+  std::string prefix;
+  template <class T>
+  void Field(std::string_view key, T* value, std::string_view doc) {
+    v.Field(prefix + "." + std::string(key), value, doc);
+  }
+  template <class E>
+  void Choice(std::string_view key, E* value, const std::vector<std::pair<std::string, E>>& choices,
+              std::string_view doc) {
+    v.Choice(prefix + "." + std::string(key), value, choices, doc);
+  }
+};
+
+template <class Visitor, class Options>
+void VisitTunerOptions(Visitor& v, const std::string& section, std::string_view doc,
+                       Options& options) {
+  v.Section(section, doc);
+  PrefixedVisitor<Visitor> prefixed{v, section};
+  options.VisitFields(prefixed);
+}
 
 // One entry per key: dotted key, pointer to the field, and its documentation.
 template <class Visitor>
@@ -197,21 +201,30 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("noise.sigma_ydot", &c.noise.sigma_ydot, "σ2: standard deviation on β2 [rad/s]");
   v.Field("noise.seed", &c.noise.seed, "seed of all noise streams");
 
-  v.Section("controller", "The controller under test (SPEC §3).");
+  v.Section("controller", "The controller under test (docs/controller.md).");
   v.Field("controller.kind", &c.controller.kind,
           "\"robust\" (τ = μ1 + K w, gains kp, kd), \"nominal\" (τ = μ1) or \"arc\" (Chen's "
-          "adaptive robust controller, [controller.arc])");
-  v.Field("controller.kp", &c.controller.kp, "kP > 0 (robust)");
-  v.Field("controller.kd", &c.controller.kd, "kD > 0 (robust)");
+          "adaptive robust controller, gains kappa, k1, k2, epsilon)");
+  v.Field("controller.gains", &c.controller.gains,
+          "the controller's gains in its order (`tunebench simulate --print-gains`); [] = each "
+          "gain's configured value (kp, kd or controller.arc.*)");
+  v.Field("controller.kp", &c.controller.kp, "kP > 0 (robust; every constraint's kp_j)");
+  v.Field("controller.kd", &c.controller.kd, "kD > 0 (robust; every constraint's kd_j)");
+  v.Section("controller.robust", "The robust controller's gain layout.");
+  v.Field("controller.robust.layout", &c.controller.robust.layout,
+          "\"shared\" (ρ = [kp, kd], the paper's) or \"per_constraint\" (ρ = [kp_1, kd_1, …, "
+          "kp_h, kd_h])");
   auto& arc = c.controller.arc;
-  v.Section("controller.arc", "Chen's ARC, a reconstruction (ARC.md): parameters.");
+  v.Section("controller.arc", "Chen's ARC, a reconstruction (docs/arc.md): parameters.");
   v.Field("controller.arc.P", &arc.P, "P (h × h, row-major, symmetric positive definite); [] = I");
-  v.Field("controller.arc.kappa", &arc.kappa, "κ > 0");
-  v.Field("controller.arc.k1", &arc.k1, "adaptation gain k1 > 0");
-  v.Field("controller.arc.k2", &arc.k2, "leakage k2 > 0");
-  v.Field("controller.arc.alpha0", &arc.alpha0, "α̂(0) > 0");
+  v.Field("controller.arc.kappa", &arc.kappa, "κ > 0 (gain)");
+  v.Field("controller.arc.k1", &arc.k1, "adaptation gain k1 > 0 (gain)");
+  v.Field("controller.arc.k2", &arc.k2, "leakage k2 > 0 (gain)");
+  v.Field("controller.arc.alpha0", &arc.alpha0, "α̂(0) > 0 (fixed)");
   v.Field("controller.arc.epsilon", &arc.epsilon,
-          "boundary layer ε > 0 (≤ 0.01 is unstable when sampled at T = 1e-3)");
+          "boundary layer ε > 0 (gain; ≤ 0.01 is unstable when sampled at T = 1e-3)");
+  v.Field("controller.arc.box_factor", &arc.box_factor,
+          "default tuning box of each gain: [value / f, value × f], f > 1");
 
   v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (SPEC §5).");
   v.Field("cost.lambda", &c.cost.lambda,
@@ -222,68 +235,52 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("cost.calibration_gains", &c.cost.calibration_gains, "[kP, kD] of the calibration");
 
   auto& cmp = c.compare;
-  v.Section("compare", "`tunebench compare`: tuners × repetitions × budget (SPEC §7).");
+  v.Section("compare", "`tunebench compare`: tuners × repetitions × budget.");
   v.Field("compare.tuners", &cmp.tuners, "tuner names; [] = every registered tuner");
   v.Field("compare.repetitions", &cmp.repetitions, "repetitions per tuner, >= 1");
   v.Field("compare.budget", &cmp.budget, "experiments per run, >= 1");
-  v.Field("compare.start_box_kp", &cmp.start_box_kp, "ρ0's kP is log-uniform in [lo, hi]");
-  v.Field("compare.start_box_kd", &cmp.start_box_kd, "ρ0's kD is log-uniform in [lo, hi]");
-  v.Field("compare.seed", &cmp.seed, "repetition r uses streams of (seed, r)");
+  v.Field("compare.seed", &cmp.seed,
+          "repetition r starts log-uniformly in tuner.gains' start box from stream (seed, r)");
   v.Field("compare.noise_fraction", &cmp.noise_fraction,
-          "with --noise: σ1 = σ2 = noise_fraction × RMS(y) at tuner.initial_gains");
+          "with --noise: σ1 = σ2 = noise_fraction × RMS(y) at ρ0");
   v.Field("compare.targets", &cmp.targets, "normalised-gap targets of the fixed-target view");
   v.Field("compare.budgets", &cmp.budgets, "budgets of the fixed-budget view");
   v.Field("compare.grid_points", &cmp.grid_points, "ground-truth grid points per axis, >= 3");
 
   auto& t = c.tuner;
-  v.Section("tuner", "The tuner and what it may spend (SPEC §6–7).");
+  v.Section("tuner", "The tuner and what it may spend (docs/ift.md).");
   v.Field("tuner.kind", &t.kind, "tuner name from the registry: `tunebench tuners` lists them");
-  v.Field("tuner.initial_gains", &t.initial_gains, "ρ0 = [kP, kD]");
-  v.Field("tuner.max_iterations", &t.max_iterations, "iterations (gain updates), >= 0");
+  v.Field("tuner.initial_gains", &t.initial_gains,
+          "ρ0, one value per tuned gain; [] = the controller's configured gains");
+  v.Field("tuner.max_iterations", &t.max_iterations,
+          "iterations (gain updates), >= 0; -1 = the tuner's default (ift: 8; the others stop "
+          "on the budget)");
   v.Field("tuner.budget", &t.budget, "experiments the tuner may run, >= 1");
   v.Field("tuner.step_tolerance", &t.step_tolerance,
           "stop when ‖Δρ‖ <= tol (‖ρ‖ + tol); 0 disables");
   v.Field("tuner.seed", &t.seed, "seed of stochastic tuners");
-  v.Field("tuner.box_kp", &t.box_kp, "[lower, upper] of kP");
-  v.Field("tuner.box_kd", &t.box_kd, "[lower, upper] of kD");
-  v.Section("tuner.ift", "IFT Gauss–Newton: ρ ← Π(ρ − γ_k R⁻¹ est∇J), γ_k = step_a / k^step_p.");
-  v.Field("tuner.ift.step_a", &t.ift.step_a, "a > 0");
-  v.Field("tuner.ift.step_p", &t.ift.step_p, "p ∈ {0, 1, 2}; 2 is the paper's");
-  v.Field("tuner.ift.gauss_newton", &t.ift.gauss_newton, "true: R from (44); false: R = I");
-  v.Field("tuner.ift.regularization", &t.ift.regularization, "δ >= 0: use R + δI");
-  v.Field("tuner.ift.injection_scale", &t.ift.injection_scale,
-          "s > 0: experiment 2 injects r = −s·y¹ (1 is the paper's)");
-  v.Field("tuner.ift.gradient", &t.ift.gradient,
-          "\"corrected\" (SPEC §6) or \"paper\" (the printed (40)–(41), for ablation)");
-  v.Field("tuner.ift.third_experiment", &t.ift.third_experiment,
-          "\"auto\" (exactly when noisy), \"always\" or \"never\" (biased under noise)");
-  v.Section("tuner.nlopt", "NLopt derivative-free tuners (tuner.kind = \"nlopt-ln_bobyqa\", ...).");
-  v.Field("tuner.nlopt.log_gains", &t.nlopt.log_gains, "optimise over log ρ in the log box");
-  v.Field("tuner.nlopt.initial_step", &t.nlopt.initial_step, "fraction of the box width, (0, 1]");
-  v.Field("tuner.nlopt.xtol_rel", &t.nlopt.xtol_rel, "relative x tolerance >= 0");
-  v.Field("tuner.nlopt.ftol_rel", &t.nlopt.ftol_rel, "relative f tolerance >= 0");
-  v.Section("tuner.ceres", "Ceres least squares on the 2N residuals (\"ceres-lm\", \"ceres-dogleg\").");
-  v.Field("tuner.ceres.relative_step", &t.ceres.relative_step,
-          "difference step as a fraction of ρ (1e-7: the measured best forward step)");
-  v.Field("tuner.ceres.central_differences", &t.ceres.central_differences,
-          "1 + 4 experiments per Jacobian instead of 1 + 2 (use relative_step ≈ 1e-6)");
-  v.Field("tuner.ceres.log_gains", &t.ceres.log_gains, "solve in log ρ");
-  v.Field("tuner.ceres.function_tolerance", &t.ceres.function_tolerance, "Ceres |ΔJ|/J tolerance");
-  v.Field("tuner.ceres.gradient_tolerance", &t.ceres.gradient_tolerance, "Ceres gradient tolerance");
-  v.Field("tuner.ceres.parameter_tolerance", &t.ceres.parameter_tolerance, "Ceres step tolerance");
-  v.Section("tuner.spsa", "SPSA in log gains, Spall's gains a_k = a/(k+1+A)^alpha, c_k = c/(k+1)^gamma.");
-  v.Field("tuner.spsa.a", &t.spsa.a, "a; <= 0 chooses it so the first step is about first_step");
-  v.Field("tuner.spsa.first_step", &t.spsa.first_step, "first step in log units, > 0");
-  v.Field("tuner.spsa.c", &t.spsa.c, "perturbation size c in log units, > 0");
-  v.Field("tuner.spsa.A", &t.spsa.A, "stability constant A; < 0: 0.1 × budget/2");
-  v.Field("tuner.spsa.alpha", &t.spsa.alpha, "α ∈ (0, 1]");
-  v.Field("tuner.spsa.gamma", &t.spsa.gamma, "γ ∈ [0, 1)");
-  v.Field("tuner.spsa.max_log_step", &t.spsa.max_log_step, "cap on each step coordinate, > 0");
-  v.Field("tuner.spsa.measure_J", &t.spsa.measure_J, "also measure J at each iterate (1 more experiment)");
-  v.Section("tuner.random", "Log-uniform random search in the box: the floor.");
-  v.Field("tuner.random.include_initial", &t.random.include_initial, "the first sample is ρ0");
+  v.Section("tuner.gains", "The gain space; every [] takes the controller's declaration "
+                           "(`tunebench simulate --print-gains`).");
+  v.Field("tuner.gains.names", &t.gains.names,
+          "the gains to tune, a subset of the controller's (the others keep their configured "
+          "values); [] = all");
+  v.Field("tuner.gains.lower", &t.gains.lower, "lower bounds, one per tuned gain");
+  v.Field("tuner.gains.upper", &t.gains.upper, "upper bounds, one per tuned gain");
+  v.Field("tuner.gains.scale", &t.gains.scale,
+          "\"log\" (searched as log ρ; needs lower > 0) or \"linear\", one per tuned gain");
+  v.Field("tuner.gains.start_lower", &t.gains.start_lower,
+          "lower corner of the box random starts are drawn from (log-uniformly)");
+  v.Field("tuner.gains.start_upper", &t.gains.start_upper, "upper corner of the start box");
+  VisitTunerOptions(v, "tuner.ift", "IFT Gauss–Newton: ρ ← Π(ρ − γ_k R⁻¹ est∇J), γ_k = step_a / "
+                    "k^step_p (docs/ift.md).", t.ift);
+  VisitTunerOptions(v, "tuner.nlopt", "NLopt derivative-free tuners (tuner.kind = "
+                    "\"nlopt-ln_bobyqa\", ...).", t.nlopt);
+  VisitTunerOptions(v, "tuner.ceres", "Ceres least squares on the 2N residuals (\"ceres-lm\", "
+                    "\"ceres-dogleg\").", t.ceres);
+  VisitTunerOptions(v, "tuner.spsa", "SPSA in log gains, Spall's gains a_k = a/(k+1+A)^alpha, "
+                    "c_k = c/(k+1)^gamma.", t.spsa);
+  VisitTunerOptions(v, "tuner.random", "Log-uniform random search in the box: the floor.", t.random);
 }
-
 // Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown
 // keys, wrong types and invalid values throw ConfigError naming the key, value and expectation.
 Config ParseConfig(const std::string& toml_text, const std::string& source);
@@ -292,27 +289,13 @@ Config LoadConfig(const std::string& path);
 // to the same Config (numbers are written in shortest round-trip form).
 std::string ToToml(const Config& config);
 
-// Validates every value of `config` (ranges, names, sizes); throws ConfigError.
+// Validates every value of `config` that needs no model (ranges, names, sizes, every tuner's
+// options); throws ConfigError. What depends on the controller (the gain space) is checked by
+// experiments/setup's CheckSetup before anything runs.
 void Validate(const Config& config);
 
-// Builders: the config's pieces as library objects. Each validates what it reads.
-Scenario BuildScenario(const Config& config);
-SimulationOptions BuildSimulationOptions(const Config& config);
-std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario);
-std::shared_ptr<const Controller> BuildArcController(const Config& config, const Scenario& scenario);
-GainVector BuildGains(const Config& config, const Controller& controller);
-// tuner.box_kp × tuner.box_kd and tuner.initial_gains.
-GainBox BuildGainBox(const Config& config);
-GainVector BuildInitialGains(const Config& config);
-
-// λ of the criterion: the configured number, or the calibrated value (one experiment at
-// cost.calibration_gains with the configured scenario and simulation, robust controller).
-struct LambdaChoice {
-  double value = 0.0;
-  bool calibrated = false;
-  double tracking = 0.0, effort = 0.0;  // parts of J at the calibration gains (when calibrated)
-  std::string how;                      // one sentence for reports
-};
-LambdaChoice ResolveLambda(const Config& config);
+// The effective values in a canonical form: one "key = value" line per key, sorted, numbers
+// in shortest round-trip form, no documentation. What run ids hash.
+std::string CanonicalValues(const Config& config);
 
 }  // namespace tunebench

@@ -52,6 +52,13 @@ nlohmann::json BuildInfo() {
   return j;
 }
 
+namespace {
+// Initialised before main() runs: the command's real start.
+const std::string kProcessStart = UtcNow();
+}  // namespace
+
+const std::string& ProcessStart() { return kProcessStart; }
+
 nlohmann::json NewManifest(const std::string& command) {
   nlohmann::json j;
   j["command"] = command;
@@ -59,7 +66,7 @@ nlohmann::json NewManifest(const std::string& command) {
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
   j["host"] = host;
-  j["started"] = UtcNow();
+  j["started"] = ProcessStart();  // when the command began, not when its result was written
   return j;
 }
 

@@ -12,7 +12,10 @@ namespace tunebench {
 // time), build type, compiler, Eigen, Boost, fmt, Ceres, NLopt and oneTBB versions.
 nlohmann::json BuildInfo();
 
-// BuildInfo() plus host name and the current UTC time as "started".
+// When this process started (UTC, ISO 8601): every manifest's "started".
+const std::string& ProcessStart();
+
+// BuildInfo() plus host name and the process start as "started"; callers add "finished".
 nlohmann::json NewManifest(const std::string& command);
 
 // Current UTC time, ISO 8601.

@@ -5,12 +5,11 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/trace_csv.h"
-#include "lib/control/robust_controller.h"
-#include "lib/model/uncertainty.h"
-#include "lib/sim/experiment.h"
+#include "experiments/setup/setup.h"
 
 namespace tunebench {
 
@@ -41,71 +40,100 @@ ControllerMetrics ComputeControllerMetrics(const std::string& label, const std::
   return m;
 }
 
+namespace {
+
+// The configured scenario with another controller (and optionally no uncertainty). λ is not
+// needed here (the comparison reports errors and torques, not J), so it is not calibrated.
+Setup VariantSetup(const Config& config, const std::string& kind, bool nominal_plant) {
+  Config c = config;
+  c.controller.kind = kind;
+  c.controller.gains.clear();
+  c.controller.robust.layout = "shared";
+  c.tuner.gains = {};
+  c.tuner.initial_gains.clear();
+  c.cost.lambda = {false, 0.0};
+  if (nominal_plant) c.scenario.uncertainty.kind = "none";
+  return BuildSetup(c);
+}
+
+std::string Gains(const GainVector& rho) {
+  std::vector<std::string> items;
+  for (Eigen::Index i = 0; i < rho.size(); ++i) items.push_back(fmt::format("{:.4g}", rho[i]));
+  return fmt::format("[{}]", fmt::join(items, ", "));
+}
+
+}  // namespace
+
 ComparisonResult RunControllerComparison(const Config& config, const GainVector& rho_untuned,
-                                         const GainVector& rho_tuned, const std::string& out_dir) {
-  namespace fs = std::filesystem;
-  const Scenario scenario = BuildScenario(config);
-  const SimulationOptions sim = BuildSimulationOptions(config);
-  const auto robust = std::make_shared<RobustController>(scenario.system);
-  const auto arc = BuildArcController(config, scenario);
-  const auto nominal = std::make_shared<NominalController>(scenario.system);
-  const Experiment robust_e(scenario, robust, sim), arc_e(scenario, arc, sim),
-      nominal_e(scenario, nominal, sim);
-  Scenario nominal_plant = scenario;
-  nominal_plant.uncertainty = std::make_shared<NoUncertainty>();
-  const Experiment tuned_nominal_plant_e(nominal_plant, robust, sim);
-
-  ExperimentInput untuned_in, tuned_in, none_in;
-  untuned_in.gains = rho_untuned;
-  tuned_in.gains = rho_tuned;
-  none_in.gains = GainVector(0);
+                                         const TunedGains& tuned) {
+  const Setup robust = VariantSetup(config, "robust", false);
+  const Setup arc = VariantSetup(config, "arc", false);
+  const Setup nominal = VariantSetup(config, "nominal", false);
+  const Setup nominal_plant = VariantSetup(config, "robust", true);
   struct Run {
-    std::string label;
-    const Experiment* e;
-    const ExperimentInput* in;
+    std::string label, legend;
+    const Setup* setup;
+    GainVector gains;
   };
-  const std::vector<Run> runs = {{"i0", &robust_e, &untuned_in},
-                                 {"i8", &robust_e, &tuned_in},
-                                 {"arc", &arc_e, &none_in},
-                                 {"nominal_controller", &nominal_e, &none_in},
-                                 {"i8_nominal_plant", &tuned_nominal_plant_e, &tuned_in}};
+  const std::vector<Run> runs = {
+      {"i0", "i = 0, ρ = " + Gains(rho_untuned), &robust, rho_untuned},
+      {"i8", tuned.legend + ", ρ = " + Gains(tuned.rho), &robust, tuned.rho},
+      {"arc", "ARC", &arc, arc.gains.all_gains},
+      {"nominal_controller", "nominal controller (τ = μ1)", &nominal, GainVector(0)},
+      {"i8_nominal_plant", tuned.legend + ", nominal plant", &nominal_plant, tuned.rho}};
   ComparisonResult result;
-  const auto names = scenario.system->position_names();
+  result.position_names = robust.scenario.system->position_names();
+  result.initial_value = robust.scenario.q0.sum();
+  result.initial_error = std::abs(result.initial_value);
+  result.rho_untuned = rho_untuned;
+  result.rho_tuned = tuned.rho;
+  result.tuned_how = tuned.how;
   for (const Run& run : runs) {
-    const Trace trace = run.e->Run(*run.in);
-    WriteFileAtomically(fs::path(out_dir) / ("trace_" + run.label + ".csv"),
-                        [&](std::ostream& s) { WriteTraceCsv(trace, names, s); });
-    result.metrics.push_back(
-        ComputeControllerMetrics(run.label, run.e->controller().name(), trace));
+    ExperimentInput input;
+    input.gains = run.gains;
+    result.traces.push_back(run.setup->experiment->Run(input));
+    result.metrics.push_back(ComputeControllerMetrics(run.label, run.setup->controller->name(),
+                                                      result.traces.back()));
+    result.metrics.back().legend = run.legend;
   }
+  return result;
+}
 
+void WriteComparisonFiles(const ComparisonResult& result, const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  for (std::size_t i = 0; i < result.traces.size(); ++i) {
+    WriteFileAtomically(fs::path(out_dir) / ("trace_" + result.metrics[i].label + ".csv"),
+                        [&](std::ostream& s) { WriteTraceCsv(result.traces[i], result.position_names, s); });
+  }
   std::ostringstream csv;
-  csv << "label,controller,outcome,rms_error,peak_error,rms_error_late,peak_error_late";
+  csv << "label,legend,controller,outcome,rms_error,peak_error,rms_error_late,peak_error_late";
   for (std::size_t j = 0; j < result.metrics[0].rms_tau.size(); ++j) {
     csv << fmt::format(",rms_tau{0},peak_tau{0}", j + 1);
   }
   csv << ",energy\n";
   for (const auto& m : result.metrics) {
-    csv << fmt::format("{},{},{},{},{},{},{}", m.label, m.controller, m.outcome, m.rms_error,
-                       m.peak_error, m.rms_error_late, m.peak_error_late);
+    csv << fmt::format("{},\"{}\",{},{},{},{},{},{}", m.label, m.legend, m.controller, m.outcome,
+                       m.rms_error, m.peak_error, m.rms_error_late, m.peak_error_late);
     for (std::size_t j = 0; j < m.rms_tau.size(); ++j) csv << fmt::format(",{},{}", m.rms_tau[j], m.peak_tau[j]);
     csv << fmt::format(",{}\n", m.energy);
   }
   WriteFileAtomically(fs::path(out_dir) / "controllers.csv", csv.str());
+}
 
+std::string ComparisonMarkdown(const ComparisonResult& result, const Config& config) {
   const ControllerMetrics &untuned = result.metrics[0], &tuned = result.metrics[1],
                           &arc_m = result.metrics[2], &tuned_nom = result.metrics[4];
-  const double initial = std::abs(scenario.q0.sum());
+  const double initial = result.initial_error;
   auto verdict = [](bool b) { return b ? "holds" : "does not hold"; };
   auto max_of = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
   std::ostringstream r;
   r << "## Controller comparison (paper Figs. 7–9)\n\n"
-    << fmt::format("Robust controller untuned ρ = [{:.4g}, {:.4g}] and tuned ρ = [{:.4g}, {:.4g}], "
-                   "Chen's ARC (a reconstruction, ARC.md; κ = {}, k1 = {}, k2 = {}, α̂(0) = {}, "
-                   "ε = {}), and the nominal Udwadia–Kalaba controller, on the same scenario. "
-                   "Errors are of the constraint value θ1 + θ2 (desired 0); \"late\" is the last "
-                   "quarter of the period; energy is ∫‖τ‖² dt.\n\n",
-                   rho_untuned[0], rho_untuned[1], rho_tuned[0], rho_tuned[1],
+    << fmt::format("Robust controller untuned ρ = {} and tuned ρ = {} ({}), Chen's ARC (a "
+                   "reconstruction, docs/arc.md; κ = {}, k1 = {}, k2 = {}, α̂(0) = {}, ε = {}), "
+                   "and the nominal Udwadia–Kalaba controller, on the same scenario. Errors are "
+                   "of the constraint value θ1 + θ2 (desired 0); \"late\" is the last quarter "
+                   "of the period; energy is ∫‖τ‖² dt.\n\n",
+                   Gains(result.rho_untuned), Gains(result.rho_tuned), result.tuned_how,
                    config.controller.arc.kappa, config.controller.arc.k1, config.controller.arc.k2,
                    config.controller.arc.alpha0, config.controller.arc.epsilon)
     << "| controller | outcome | RMS err | peak err | RMS err late | peak err late | RMS τ1 | peak τ1 | RMS τ2 | peak τ2 | energy |\n"
@@ -134,11 +162,10 @@ ComparisonResult RunControllerComparison(const Config& config, const GainVector&
     << fmt::format("What the mass uncertainty does to \"removed within one period\": the tuned "
                    "controller on the nominal plant (no uncertainty) ends the period with late "
                    "RMS error {:.4g} rad against {:.4g} rad on the uncertain plant — the PD part "
-                   "only bounds the error the time-varying masses cause (SPEC §3). ARC never sees "
-                   "β1, so it holds θ1 + θ2 near its initial {:.3g} (ARC.md).\n",
-                   tuned_nom.rms_error_late, tuned.rms_error_late, scenario.q0.sum());
-  result.markdown = r.str();
-  return result;
+                   "only bounds the error the time-varying masses cause (docs/controller.md). ARC "
+                   "never sees β1, so it holds θ1 + θ2 near its initial {:.3g} (docs/arc.md).\n",
+                   tuned_nom.rms_error_late, tuned.rms_error_late, result.initial_value);
+  return r.str();
 }
 
 }  // namespace tunebench

@@ -1,7 +1,11 @@
-// Ground truth on the gain box: J on a log-spaced grid (in parallel), polished by a compass
-// search in log-gain coordinates; and central finite differences of J.
+// Ground truth on a two-gain box: J on a log-spaced grid (in parallel), polished by a compass
+// search in log-gain coordinates; and central finite differences of J in any dimension.
 #pragma once
 
+#include <array>
+#include <functional>
+#include <ostream>
+#include <string>
 #include <vector>
 
 #include "tuners/problem.h"
@@ -9,13 +13,15 @@
 namespace tunebench {
 
 struct LandscapePoint {
-  double kp = 0, kd = 0, J = 0;
+  std::array<double, 2> gains{};  // (ρ_1, ρ_2), in the box's order
+  double J = 0;
   // J's parts: the trace does not depend on λ, so J*(λ) for any λ follows from one grid.
   double tracking = 0, effort = 0;
 };
 
 struct Landscape {
-  std::vector<LandscapePoint> grid;  // row-major: kp index outer
+  std::vector<std::string> names;    // the two gains
+  std::vector<LandscapePoint> grid;  // row-major: first gain's index outer
   GainVector best_rho;               // after polish
   double best_J = 0;
   int experiments = 0;
@@ -25,15 +31,22 @@ struct Landscape {
 double EvaluateJ(const ExperimentRunner& runner, double lambda, const GainVector& rho);
 CostParts EvaluateCostParts(const ExperimentRunner& runner, const GainVector& rho);
 
-// landscape.csv: kp, kd, J, J_tracking, J_effort.
+// landscape.csv: <gain 1>, <gain 2>, J, J_tracking, J_effort.
 void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out);
 
-// `points` per axis; `threads` workers (results do not depend on it).
-Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const GainBox& box,
-                           int points, int threads);
+// Called with (grid points done, total) as the grid fills, from one thread at a time.
+using ProgressCallback = std::function<void(int done, int total)>;
 
-// Central differences of J at ρ with relative step h (4 experiments).
-Eigen::Vector2d FiniteDifferenceGradient(const ExperimentRunner& runner, double lambda,
-                                         const GainVector& rho, double h);
+// `points` per axis (3 … 2000); `threads` workers (0: all cores; results do not depend on it).
+// Throws std::invalid_argument unless the box has exactly two log-scale gains.
+Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const GainBox& box,
+                           int points, int threads, const ProgressCallback& progress = {});
+
+// Central differences of J at ρ with relative step h (2n experiments).
+GainVector FiniteDifferenceGradient(const ExperimentRunner& runner, double lambda,
+                                    const GainVector& rho, double h);
+
+// A progress line on a terminal ("\r  label: done/total ...") and nothing in logs.
+ProgressCallback TerminalProgress(const std::string& label);
 
 }  // namespace tunebench

@@ -14,11 +14,7 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/io/trace_csv.h"
-#include "experiments/studies/compare_controllers.h"
-#include "experiments/studies/landscape.h"
 #include "experiments/tuner_registry.h"
-#include "lib/control/robust_controller.h"
-#include "lib/model/uncertainty.h"
 #include "tuners/ift/ift_tuner.h"
 
 namespace tunebench {
@@ -26,7 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The paper's reported numbers (SPEC §9).
+// The paper's reported numbers (docs/reproduction.md).
 constexpr double kPaperJ0 = 2.52, kPaperJ8 = 0.75;
 constexpr double kPaperKp8 = 40.32, kPaperKd8 = 1.2;
 constexpr double kPaperDeltaKp50 = 0.04, kPaperDeltaKd50 = 0.1;
@@ -37,28 +33,15 @@ GainVector Gains(double kp, double kd) {
   return g;
 }
 
-struct IftRun {
-  TuneSummary summary;
-  double a = 0;
-  int p = 0;
-};
-
-IftRun RunIft(const Config& base, std::shared_ptr<const ExperimentRunner> runner, double lambda,
-              double a, int p, int iterations) {
-  Config config = base;
-  config.tuner.ift.step_a = a;
-  config.tuner.ift.step_p = p;
-  const GainBox box = BuildGainBox(config);
-  Problem problem(std::move(runner), lambda, box, config.tuner.budget);
-  problem.set_noisy(config.noise.sigma_y > 0 || config.noise.sigma_ydot > 0);
-  auto tuner = TunerRegistry::Global().Create("ift", config);
+IftRun RunIft(const Setup& setup, double a, int p, int iterations) {
+  IftTuner::Options o = setup.config.tuner.ift;
+  o.step_a = a;
+  o.step_p = p;
+  Problem problem = setup.MakeProblem(setup.config.tuner.budget);
   TuneOptions options;
   options.max_iterations = iterations;
-  options.budget = config.tuner.budget;
-  IftRun run{tuner->Tune(problem, BuildInitialGains(config),
-                         options),
-             a, p};
-  return run;
+  options.budget = setup.config.tuner.budget;
+  return IftRun{IftTuner(o).Tune(problem, setup.gains.initial, options), a, p};
 }
 
 // How far an 8-iteration run is from the paper's reported end point: mean squared relative
@@ -83,153 +66,141 @@ void WriteIterationsCsv(const fs::path& path, const TuneSummary& s, std::size_t 
   });
 }
 
-Trace RunTrace(const Experiment& e, const GainVector& rho) {
-  ExperimentInput in;
-  in.gains = rho;
-  return e.Run(in);
+std::string Verdict(bool holds) { return holds ? "holds" : "does not hold"; }
+
+double Rel(const GainVector& a, const GainVector& b) { return (a - b).norm() / b.norm(); }
+
+// The step size a: the configured default, or the scan that chose it (writes calibration.csv).
+void ChooseStepSize(const Setup& setup, const ReproduceOptions& options, ReproductionResult* r) {
+  r->a = setup.config.tuner.ift.step_a;
+  r->a_how = fmt::format(
+      "tuner.ift.step_a = {} (the default, chosen by the scan of `tunebench reproduce "
+      "--calibrate`; see calibration.csv when it was rerun)",
+      r->a);
+  if (!options.calibrate) return;
+  std::cout << "  calibrating a: scanning 8-iteration p = 2 runs against the paper's end point\n";
+  std::ostringstream csv;
+  csv << "a,kp8,kd8,J8,mismatch\n";
+  double best = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= 30; ++i) {
+    const double candidate = std::pow(10.0, -1.0 + 3.0 * i / 30.0);  // 0.1 … 100
+    const IftRun run = RunIft(setup, candidate, 2, 8);
+    const double m = PaperMismatch(run.summary);
+    const auto& t = run.summary.trace;
+    csv << fmt::format("{},{},{},{},{}\n", candidate, t.size() > 8 ? t[8].rho[0] : NAN,
+                       t.size() > 8 ? t[8].rho[1] : NAN, t.size() > 8 ? t[8].J : NAN, m);
+    if (m < best) {
+      best = m;
+      r->a = candidate;
+    }
+  }
+  r->calibration_csv = csv.str();
+  r->a_how = fmt::format(
+      "scanned 31 values of a on a log grid 0.1…100 (calibration.csv); a = {:.6g} minimises "
+      "the mean squared relative error of (ΔkP, ΔkD, J) at iteration 8 against the paper's "
+      "(0.32, 1.1, 0.75): {:.3g}",
+      r->a, best);
 }
 
-std::string Verdict(bool holds) { return holds ? "holds" : "does not hold"; }
+// IFT's 2-experiment estimate at ρ (noise-free) against central finite differences.
+void GradientCheck(const Setup& setup, const GainVector& rho, GainVector* ift, GainVector* fd) {
+  const double s = setup.config.tuner.ift.injection_scale;
+  Trace e1, e2;
+  ExperimentInput in;
+  in.gains = rho;
+  setup.clean_runner->Run(in, &e1);
+  const Eigen::MatrixXd reference = -s * e1.y;
+  in.reference = &reference;
+  setup.clean_runner->Run(in, &e2);
+  *ift = EstimateIftGradient(e1, e2, e1, rho, setup.lambda.value, s, IftGradientVariant::kCorrected)
+             .gradient;
+  *fd = FiniteDifferenceGradient(*setup.clean_runner, setup.lambda.value, rho, 1e-3);
+}
+
+// The λ- and a-free check at the paper's own reported gains.
+void PaperGainsCheck(const Setup& setup, ReproductionResult* r) {
+  const CostParts parts0 = ComputeCostParts(setup.RunClean(setup.gains.initial));
+  const CostParts parts8 = ComputeCostParts(setup.RunClean(Gains(kPaperKp8, kPaperKd8)));
+  r->ratio = parts8.Total(setup.lambda.value) / parts0.Total(setup.lambda.value);
+  r->ratio_tracking = parts8.tracking / parts0.tracking;
+  r->ratio_effort = parts8.effort / parts0.effort;
+}
+
+// The set-up line of REPORT.md, from the effective configuration.
+std::string IftSetupLine(const Setup& setup) {
+  const auto& ift = setup.config.tuner.ift;
+  const GainBox& box = setup.gains.box;
+  const bool third = ift.third_experiment == IftTuner::ThirdExperiment::kAlways ||
+                     (ift.third_experiment == IftTuner::ThirdExperiment::kAuto && setup.noisy());
+  const std::string noise =
+      setup.noisy() ? fmt::format("measurement noise σ1 = {}, σ2 = {} (seed {})", setup.config.noise.sigma_y,
+                                  setup.config.noise.sigma_ydot, setup.config.noise.seed)
+                    : std::string("noise-free");
+  return fmt::format(
+      "- IFT: ρ0 = [{}, {}], γ_k = a/k^p, {}{}, {} gradient, injection scale s = {}, {} ({} "
+      "experiments per iteration), gain box kP ∈ [{}, {}], kD ∈ [{}, {}].\n",
+      setup.gains.initial[0], setup.gains.initial[1],
+      ift.gauss_newton ? "Gauss–Newton R" : "R = I (plain gradient)",
+      ift.regularization > 0 ? fmt::format(" + {}·I", ift.regularization) : "",
+      ift.gradient == IftGradientVariant::kCorrected ? "corrected" : "paper's printed (40)–(41)",
+      ift.injection_scale, noise, third ? 3 : 2, box.lower[0], box.upper[0], box.lower[1],
+      box.upper[1]);
+}
 
 }  // namespace
 
-int RunReproduce(const Config& config, const ReproduceOptions& options) {
-  const fs::path out = options.out_dir;
-  const int threads = options.threads > 0 ? options.threads
-                                          : std::max(1u, std::thread::hardware_concurrency());
-  nlohmann::json manifest = NewManifest("reproduce");
-  std::cout << "tunebench reproduce: writing to " << out.string() << "\n";
-
-  // The scenario, λ and the experiment.
-  const LambdaChoice lambda = ResolveLambda(config);
-  const Scenario scenario = BuildScenario(config);
-  const SimulationOptions sim = BuildSimulationOptions(config);
-  auto experiment = std::make_shared<const Experiment>(
-      scenario, std::make_shared<RobustController>(scenario.system), sim);
-  auto runner = MakeSimulatedRunner(experiment);
-  const int N = experiment->num_samples();
-  const GainVector rho0 = BuildInitialGains(config);
-
-  // Step size a: the configured default, or the scan that chose it.
-  double a = config.tuner.ift.step_a;
-  std::string a_how = fmt::format(
-      "tuner.ift.step_a = {} (the default, chosen by the scan of `tunebench reproduce "
-      "--calibrate`; see calibration.csv when it was rerun)",
-      a);
-  if (options.calibrate) {
-    std::cout << "  calibrating a: scanning 8-iteration p = 2 runs against the paper's end point\n";
-    std::ostringstream csv;
-    csv << "a,kp8,kd8,J8,mismatch\n";
-    double best = std::numeric_limits<double>::infinity();
-    for (int i = 0; i <= 30; ++i) {
-      const double candidate = std::pow(10.0, -1.0 + 3.0 * i / 30.0);  // 0.1 … 100
-      const IftRun run = RunIft(config, runner, lambda.value, candidate, 2, 8);
-      const double m = PaperMismatch(run.summary);
-      const auto& t = run.summary.trace;
-      csv << fmt::format("{},{},{},{},{}\n", candidate, t.size() > 8 ? t[8].rho[0] : NAN,
-                         t.size() > 8 ? t[8].rho[1] : NAN, t.size() > 8 ? t[8].J : NAN, m);
-      if (m < best) {
-        best = m;
-        a = candidate;
-      }
-    }
-    WriteFileAtomically(out / "calibration.csv", csv.str());
-    a_how = fmt::format(
-        "scanned 31 values of a on a log grid 0.1…100 (calibration.csv); a = {:.6g} minimises "
-        "the mean squared relative error of (ΔkP, ΔkD, J) at iteration 8 against the paper's "
-        "(0.32, 1.1, 0.75): {:.3g}",
-        a, best);
+ReproductionResult ComputeReproduction(const Config& config, const ReproduceOptions& options) {
+  if (config.controller.kind != "robust" || config.controller.robust.layout != "shared" ||
+      !config.tuner.gains.names.empty()) {
+    throw ConfigError(fmt::format(
+        "reproduce tunes the paper's robust controller [kp, kd]: controller.kind = \"robust\", "
+        "controller.robust.layout = \"shared\" and tuner.gains.names = [] expected, got \"{}\", "
+        "\"{}\" and {} names",
+        config.controller.kind, config.controller.robust.layout, config.tuner.gains.names.size()));
   }
+  ReproductionResult r;
+  r.setup = std::make_shared<const Setup>(BuildSetup(config));
+  const Setup& setup = *r.setup;
+  r.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  r.grid_points = options.grid_points;
+  ChooseStepSize(setup, options, &r);
 
-  // The tuning runs: p = 2 (the paper's) for 50 iterations — its first 8 are the 8-iteration
-  // run, since the simulation is deterministic — and p = 1, p = 0 from the same start.
+  // p = 2 (the paper's) for 50 iterations — its first 8 are the 8-iteration run, since the
+  // simulation is deterministic — and p = 1, p = 0 from the same start.
   std::cout << "  IFT runs (p = 2, 1, 0; 50 iterations each)\n";
-  const IftRun p2 = RunIft(config, runner, lambda.value, a, 2, 50);
-  const IftRun p1 = RunIft(config, runner, lambda.value, a, 1, 50);
-  const IftRun p0 = RunIft(config, runner, lambda.value, a, 0, 50);
-  WriteIterationsCsv(out / "iterations_8.csv", p2.summary, 9);
-  WriteIterationsCsv(out / "iterations_50.csv", p2.summary, 51);
-  WriteIterationsCsv(out / "iterations_50_p1.csv", p1.summary, 51);
-  WriteIterationsCsv(out / "iterations_50_p0.csv", p0.summary, 51);
+  r.runs = {RunIft(setup, r.a, 2, 50), RunIft(setup, r.a, 1, 50), RunIft(setup, r.a, 0, 50)};
+  const auto& tr = r.runs[0].summary.trace;
+  r.rho8 = tr.size() > 8 ? tr[8].rho : tr.back().rho;
+  r.rho50 = tr.size() > 50 ? tr[50].rho : tr.back().rho;
 
-  const auto& tr = p2.summary.trace;
-  const bool have8 = tr.size() > 8, have50 = tr.size() > 50;
-  const GainVector rho8 = have8 ? tr[8].rho : tr.back().rho;
-  const GainVector rho50 = have50 ? tr[50].rho : tr.back().rho;
-
-  // Traces and metrics of Figs. 5 and 7–9: i = 0, i = 8, ARC, the nominal controller, and
-  // i = 8 on the nominal plant (no uncertainty).
   std::cout << "  controller comparison: i = 0, i = 8, ARC, nominal\n";
-  const ComparisonResult comparison = RunControllerComparison(config, rho0, rho8, out.string());
-  const ControllerMetrics& m0 = comparison.metrics[0];
-  const ControllerMetrics& m8 = comparison.metrics[1];
-  const ControllerMetrics& m8n = comparison.metrics[4];
+  r.comparison = RunControllerComparison(config, setup.gains.initial, TunedGains{r.rho8});
 
-  // Ground truth and gradient checks.
   std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {} threads\n",
-                           options.grid_points, options.grid_points, threads);
-  const GainBox box = BuildGainBox(config);
-  const Landscape land = ComputeLandscape(*runner, lambda.value, box, options.grid_points, threads);
-  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
+                           options.grid_points, options.grid_points, r.threads);
+  r.landscape = ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box,
+                                 options.grid_points, r.threads, TerminalProgress("landscape"));
+  r.rho_end = r.runs[0].summary.final_rho;
+  GradientCheck(setup, r.rho_end, &r.ift_end, &r.fd_end);
+  GradientCheck(setup, setup.gains.initial, &r.ift_0, &r.fd_0);
+  PaperGainsCheck(setup, &r);
+  return r;
+}
 
-  auto ift_estimate = [&](const GainVector& rho) {
-    Trace e1, e2;
-    ExperimentInput in;
-    in.gains = rho;
-    experiment->Run(in, &e1);
-    const Eigen::MatrixXd reference = -config.tuner.ift.injection_scale * e1.y;
-    in.reference = &reference;
-    experiment->Run(in, &e2);
-    return EstimateIftGradient(e1, e2, e1, rho, lambda.value, config.tuner.ift.injection_scale,
-                               IftGradientVariant::kCorrected)
-        .gradient;
-  };
-  const GainVector rho_end = p2.summary.final_rho;
-  const Eigen::Vector2d ift_end = ift_estimate(rho_end), fd_end =
-      FiniteDifferenceGradient(*runner, lambda.value, rho_end, 1e-3);
-  const Eigen::Vector2d ift_0 = ift_estimate(rho0), fd_0 =
-      FiniteDifferenceGradient(*runner, lambda.value, rho0, 1e-3);
+namespace {
 
-  // The λ- and a-free check at the paper's own reported gains.
-  const Trace paper8 = RunTrace(*experiment, Gains(kPaperKp8, kPaperKd8));
-  const CostParts parts0 = ComputeCostParts(RunTrace(*experiment, rho0));
-  const CostParts parts_paper8 = ComputeCostParts(paper8);
-  const double ratio = parts_paper8.Total(lambda.value) / parts0.Total(lambda.value);
-  const double ratio_track = parts_paper8.tracking / parts0.tracking;
-  const double ratio_effort = parts_paper8.effort / parts0.effort;
-  const double ratio_lo = std::min(ratio_track, ratio_effort);
-  const double ratio_hi = std::max(ratio_track, ratio_effort);
-  const double paper_ratio = kPaperJ8 / kPaperJ0;
-
-  // Constraint error late in the period (last quarter).
-  const double rms0 = m0.rms_error_late, peak0 = m0.peak_error_late;
-  const double rms8 = m8.rms_error_late, peak8 = m8.peak_error_late;
-  const double rmsn = m8n.rms_error_late, peakn = m8n.peak_error_late;
-  const double initial_error = std::abs(scenario.q0.sum());
-
-  // REPORT.md — every number below is computed in this run.
+std::string ClaimsSection(const ReproductionResult& r) {
+  const auto& tr = r.runs[0].summary.trace;
+  const bool have8 = tr.size() > 8, have50 = tr.size() > 50;
   const double J0 = have8 ? tr[0].J : NAN, J8 = have8 ? tr[8].J : NAN;
   const double J50 = have50 ? tr[50].J : NAN;
-  std::ostringstream r;
-  r << "# Reproduction report: IFT tuning of the robust controller (paper §5, Figs. 4–6)\n\n"
-    << "Generated by `tunebench reproduce` on " << UtcNow() << " (commit "
-    << BuildInfo()["git_commit"].get<std::string>()
-    << "). Every number is computed by this run; nothing is hand-edited.\n\n"
-    << "## Set-up\n\n"
-    << fmt::format("- Scenario: `{}` (SPEC §4), T = {} s, N = {} samples, Tp = {:.6f} s, "
-                   "{} control, {} integrator.\n",
-                   scenario.name, sim.sample_time, N, scenario.period, ToString(sim.mode),
-                   ToString(sim.integrator))
-    << fmt::format("- λ = {:.6g}: {}.\n", lambda.value, lambda.how)
-    << fmt::format("- a = {:.6g}: {}.\n", a, a_how)
-    << fmt::format("- IFT: ρ0 = [{}, {}], γ_k = a/k^p, Gauss–Newton R, corrected gradient, "
-                   "injection scale s = {}, noise-free (2 experiments per iteration), gain box "
-                   "kP ∈ [{}, {}], kD ∈ [{}, {}].\n",
-                   rho0[0], rho0[1], config.tuner.ift.injection_scale, box.lower[0],
-                   box.upper[0], box.lower[1], box.upper[1])
-    << "- The 8-iteration run is the first 8 iterations of the 50-iteration run (the "
-       "simulation is deterministic).\n\n"
-    << "## The paper's claims (SPEC §9)\n\n"
+  const ControllerMetrics& m0 = r.comparison.metrics[0];
+  const ControllerMetrics& m8 = r.comparison.metrics[1];
+  const double initial = r.comparison.initial_error;
+  const GainVector& rho8 = r.rho8;
+  const GainVector& rho50 = r.rho50;
+  std::ostringstream s;
+  s << "## The paper's claims (docs/reproduction.md)\n\n"
     << "| claim | paper | tunebench | verdict |\n|---|---|---|---|\n"
     << fmt::format("| J(ρ0) | ≈ 2.52 | {:.4f} | holds by construction (λ is calibrated to it) |\n", J0)
     << fmt::format("| J after 8 iterations | ≈ 0.75 | {:.4f} | {} (within 10 %) |\n", J8,
@@ -245,60 +216,77 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
     << fmt::format("| J steady after 8 | no distinct variation | J8 = {:.4f}, J50 = {:.4f} ({:+.1f} %) | {} (change below 10 %) |\n",
                    J8, J50, 100 * (J50 - J8) / J8, Verdict(std::abs(J50 - J8) <= 0.1 * J8))
     << fmt::format("| tuned controller removes the error within about one period | yes | late-period RMS of β1: i = 0 {:.3g}, i = 8 {:.3g} rad (initial {:.3g}) | {} (late RMS below 10 % of the initial error) |\n",
-                   rms0, rms8, initial_error, Verdict(rms8 <= 0.1 * initial_error))
+                   m0.rms_error_late, m8.rms_error_late, initial, Verdict(m8.rms_error_late <= 0.1 * initial))
     << fmt::format("| the untuned one does not | yes | i = 0 late RMS / initial = {:.2f} | {} |\n\n",
-                   rms0 / initial_error, Verdict(rms0 > 0.1 * initial_error))
-    << "## A check that needs neither λ nor a\n\n"
+                   m0.rms_error_late / initial, Verdict(m0.rms_error_late > 0.1 * initial));
+  return s.str();
+}
+
+std::string OptimumSection(const ReproductionResult& r) {
+  const Landscape& land = r.landscape;
+  const double paper_ratio = kPaperJ8 / kPaperJ0;
+  const double lo = std::min(r.ratio_tracking, r.ratio_effort), hi = std::max(r.ratio_tracking, r.ratio_effort);
+  const bool inside = paper_ratio >= lo && paper_ratio <= hi;
+  std::ostringstream s;
+  s << "## A check that needs neither λ nor a\n\n"
     << fmt::format(
            "At the paper's own reported gains ρ8 = [40.32, 1.2]: J(ρ8)/J(ρ0) = {:.4f} with this λ; "
            "whatever λ is, the ratio lies between the tracking ratio {:.4f} and the effort ratio "
            "{:.4f}. The paper's 0.75/2.52 = {:.4f} is {} that interval, so the paper's J values "
-           "{} consistent with its gains on the SPEC model.\n\n",
-           ratio, ratio_track, ratio_effort, paper_ratio,
-           (paper_ratio >= ratio_lo && paper_ratio <= ratio_hi) ? "inside" : "outside",
-           (paper_ratio >= ratio_lo && paper_ratio <= ratio_hi) ? "are" : "are not")
+           "{} consistent with its gains on the model of docs/model.md.\n\n",
+           r.ratio, r.ratio_tracking, r.ratio_effort, paper_ratio, inside ? "inside" : "outside",
+           inside ? "are" : "are not")
     << "## Where IFT stops against the true optimum\n\n"
     << fmt::format("- True optimum on the box ({} × {} log grid, {} experiments, then a compass "
                    "polish in log gains): J* = {:.6g} at ρ* = [{:.6g}, {:.6g}].\n",
-                   options.grid_points, options.grid_points, land.experiments, land.best_J,
+                   r.grid_points, r.grid_points, land.experiments, land.best_J,
                    land.best_rho[0], land.best_rho[1])
     << "\n| run | ρ after 8 | J after 8 | ρ after 50 | J after 50 | gap (J50 − J*)/(J0 − J*) |\n|---|---|---|---|---|---|\n";
-  for (const IftRun* run : {&p2, &p1, &p0}) {
-    const auto& t = run->summary.trace;
+  for (const IftRun& run : r.runs) {
+    const auto& t = run.summary.trace;
     if (t.size() < 51) {
-      r << fmt::format("| p = {} | stopped early: {} | | | | |\n", run->p, run->summary.message);
+      s << fmt::format("| p = {} | stopped early: {} | | | | |\n", run.p, run.summary.message);
       continue;
     }
-    r << fmt::format("| p = {} | [{:.4f}, {:.4f}] | {:.4f} | [{:.4f}, {:.4f}] | {:.4f} | {:.3g} |\n",
-                     run->p, t[8].rho[0], t[8].rho[1], t[8].J, t[50].rho[0], t[50].rho[1],
+    s << fmt::format("| p = {} | [{:.4f}, {:.4f}] | {:.4f} | [{:.4f}, {:.4f}] | {:.4f} | {:.3g} |\n",
+                     run.p, t[8].rho[0], t[8].rho[1], t[8].J, t[50].rho[0], t[50].rho[1],
                      t[50].J, (t[50].J - land.best_J) / (t[0].J - land.best_J));
   }
-  auto rel = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return (a - b).norm() / b.norm();
-  };
-  r << "\n"
+  s << "\n"
     << fmt::format("- p = 2 freezes: Σ a/k² = aπ²/6 bounds the total movement (misprint 4); the "
                    "last 42 iterations of p = 2 moved ρ by [{:+.4f}, {:+.4f}].\n",
-                   rho50[0] - rho8[0], rho50[1] - rho8[1])
+                   r.rho50[0] - r.rho8[0], r.rho50[1] - r.rho8[1])
     << fmt::format("- Is IFT's end point stationary? At ρ50 (p = 2) = [{:.4f}, {:.4f}] the IFT "
                    "estimate is [{:.4g}, {:.4g}], central finite differences of J give [{:.4g}, "
                    "{:.4g}] (relative difference {:.1f} %).\n",
-                   rho_end[0], rho_end[1], ift_end[0], ift_end[1], fd_end[0], fd_end[1],
-                   100 * rel(ift_end, fd_end))
+                   r.rho_end[0], r.rho_end[1], r.ift_end[0], r.ift_end[1], r.fd_end[0], r.fd_end[1],
+                   100 * Rel(r.ift_end, r.fd_end))
     << fmt::format("  The true gradient there has norm {:.3g} (at ρ0: {:.3g}), so the end point is "
                    "{}a stationary point of J: p = 2 stops because its steps shrink, not because "
                    "the gradient vanishes.\n",
-                   fd_end.norm(), fd_0.norm(), fd_end.norm() < 0.01 * fd_0.norm() ? "" : "not ")
+                   r.fd_end.norm(), r.fd_0.norm(), r.fd_end.norm() < 0.01 * r.fd_0.norm() ? "" : "not ")
     << fmt::format("- At ρ0 the IFT estimate is [{:.4g}, {:.4g}] against finite differences "
-                   "[{:.4g}, {:.4g}] ({:.1f} % apart; SPEC §6 expects 10–30 % at s = 1 with the "
+                   "[{:.4g}, {:.4g}] ({:.1f} % apart; docs/ift.md expects 10–30 % at s = 1 with the "
                    "uncertainty).\n\n",
-                   ift_0[0], ift_0[1], fd_0[0], fd_0[1], 100 * rel(ift_0, fd_0))
-    << "## Constraint error late in the period (last quarter of the period)\n\n"
+                   r.ift_0[0], r.ift_0[1], r.fd_0[0], r.fd_0[1], 100 * Rel(r.ift_0, r.fd_0));
+  return s.str();
+}
+
+std::string LateErrorSection(const ReproductionResult& r) {
+  const ControllerMetrics& m0 = r.comparison.metrics[0];
+  const ControllerMetrics& m8 = r.comparison.metrics[1];
+  const ControllerMetrics& m8n = r.comparison.metrics[4];
+  const GainVector& rho0 = r.setup->gains.initial;
+  std::ostringstream s;
+  s << "## Constraint error late in the period (last quarter of the period)\n\n"
     << "| controller | RMS of θ1+θ2 [rad] | peak abs(θ1+θ2) [rad] |\n|---|---|---|\n"
-    << fmt::format("| i = 0, ρ = [{:.4g}, {:.4g}] | {:.4g} | {:.4g} |\n", rho0[0], rho0[1], rms0, peak0)
-    << fmt::format("| i = 8, ρ = [{:.4g}, {:.4g}] | {:.4g} | {:.4g} |\n", rho8[0], rho8[1], rms8, peak8)
-    << fmt::format("| i = 8 on the nominal plant | {:.4g} | {:.4g} |\n\n", rmsn, peakn)
-    << "Under the mass uncertainty the PD part leaves a persistent error (SPEC §3): the "
+    << fmt::format("| i = 0, ρ = [{:.4g}, {:.4g}] | {:.4g} | {:.4g} |\n", rho0[0], rho0[1],
+                   m0.rms_error_late, m0.peak_error_late)
+    << fmt::format("| i = 8, ρ = [{:.4g}, {:.4g}] | {:.4g} | {:.4g} |\n", r.rho8[0], r.rho8[1],
+                   m8.rms_error_late, m8.peak_error_late)
+    << fmt::format("| i = 8 on the nominal plant | {:.4g} | {:.4g} |\n\n", m8n.rms_error_late,
+                   m8n.peak_error_late)
+    << "Under the mass uncertainty the PD part leaves a persistent error (docs/controller.md): the "
        "uncertain plant's late error against the nominal plant's shows how much of it the "
        "uncertainty causes.\n\n"
     << "## Files\n\n"
@@ -308,28 +296,68 @@ int RunReproduce(const Config& config, const ReproduceOptions& options) {
        "`landscape.csv`; `config.toml`, `manifest.json`; figures `fig4_iterations_8.png`, "
        "`fig5_constraint_error.png`, `fig6_iterations_50.png`, `fig7_constraint_comparison.png`, "
        "`fig8_tau1.png`, `fig9_tau2.png`.\n";
+  return s.str();
+}
 
-  r << "\n" << comparison.markdown;
+}  // namespace
 
-  WriteFileAtomically(out / "config.toml", ToToml(config));
-  manifest["lambda"] = lambda.value;
-  manifest["lambda_how"] = lambda.how;
-  manifest["step_a"] = a;
-  manifest["step_a_how"] = a_how;
-  manifest["experiments_landscape"] = land.experiments;
-  manifest["finished"] = UtcNow();
+std::string ReproductionReport(const ReproductionResult& r) {
+  const Setup& setup = *r.setup;
+  const SimulationOptions& sim = setup.simulation;
+  std::ostringstream s;
+  s << "# Reproduction report: IFT tuning of the robust controller (paper §5, Figs. 4–6)\n\n"
+    << "Generated by `tunebench reproduce` on " << UtcNow() << " (commit "
+    << BuildInfo()["git_commit"].get<std::string>()
+    << "). Every number is computed by this run; nothing is hand-edited.\n\n"
+    << "## Set-up\n\n"
+    << fmt::format("- Scenario: `{}` (docs/model.md), T = {} s, N = {} samples, Tp = {:.6f} s, "
+                   "{} control, {} integrator.\n",
+                   setup.scenario.name, sim.sample_time, setup.experiment->num_samples(),
+                   setup.scenario.period, ToString(sim.mode), ToString(sim.integrator))
+    << fmt::format("- λ = {:.6g}: {}.\n", setup.lambda.value, setup.lambda.how)
+    << fmt::format("- a = {:.6g}: {}.\n", r.a, r.a_how) << IftSetupLine(setup)
+    << "- The 8-iteration run is the first 8 iterations of the 50-iteration run (the "
+       "simulation is deterministic).\n\n"
+    << ClaimsSection(r) << OptimumSection(r) << LateErrorSection(r) << "\n"
+    << ComparisonMarkdown(r.comparison, setup.config);
+  return s.str();
+}
 
+void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& options) {
+  const fs::path out = options.out_dir;
+  if (!r.calibration_csv.empty()) WriteFileAtomically(out / "calibration.csv", r.calibration_csv);
+  WriteIterationsCsv(out / "iterations_8.csv", r.runs[0].summary, 9);
+  WriteIterationsCsv(out / "iterations_50.csv", r.runs[0].summary, 51);
+  WriteIterationsCsv(out / "iterations_50_p1.csv", r.runs[1].summary, 51);
+  WriteIterationsCsv(out / "iterations_50_p0.csv", r.runs[2].summary, 51);
+  WriteComparisonFiles(r.comparison, out.string());
+  WriteFileAtomically(out / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(r.landscape, s); });
+  WriteFileAtomically(out / "config.toml", ToToml(r.setup->config));
+  nlohmann::json manifest = NewManifest("reproduce");
+  manifest["lambda"] = r.setup->lambda.value;
+  manifest["lambda_how"] = r.setup->lambda.how;
+  manifest["step_a"] = r.a;
+  manifest["step_a_how"] = r.a_how;
+  manifest["experiments_landscape"] = r.landscape.experiments;
   // Figures: the same Python script users can rerun on these CSVs.
-  std::string figures = "not drawn (--no-figures)";
-  if (options.figures) figures = DrawFigures("plot_reproduce.py", out.string());
+  const std::string figures = options.figures ? DrawFigures("plot_reproduce.py", out.string())
+                                              : "not drawn (--no-figures)";
   manifest["figures"] = figures;
-  WriteFileAtomically(out / "REPORT.md", r.str());
+  WriteFileAtomically(out / "REPORT.md", ReproductionReport(r));
+  manifest["finished"] = UtcNow();
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");
+  const auto& tr = r.runs[0].summary.trace;
   std::cout << fmt::format(
       "  J: {:.4f} → {:.4f} (8) → {:.4f} (50); ρ8 = [{:.4f}, {:.4f}]; J* = {:.4g} at [{:.4g}, "
       "{:.4g}]\n  figures: {}\n  report: {}\n",
-      J0, J8, J50, rho8[0], rho8[1], land.best_J, land.best_rho[0], land.best_rho[1], figures,
+      tr[0].J, tr.size() > 8 ? tr[8].J : NAN, tr.size() > 50 ? tr[50].J : NAN, r.rho8[0],
+      r.rho8[1], r.landscape.best_J, r.landscape.best_rho[0], r.landscape.best_rho[1], figures,
       (out / "REPORT.md").string());
+}
+
+int RunReproduce(const Config& config, const ReproduceOptions& options) {
+  std::cout << "tunebench reproduce: writing to " << options.out_dir << "\n";
+  WriteReproduction(ComputeReproduction(config, options), options);
   return 0;
 }
 

@@ -22,6 +22,7 @@
 #include <toml++/toml.h>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/setup/setup.h"
 #include "experiments/sweep/tuning_run.h"
 
 namespace tunebench {
@@ -91,35 +92,7 @@ struct Axis {
   std::vector<std::vector<const toml::node*>> values;  // values[i][j]: value i of key j
 };
 
-bool StdoutIsTerminal() { return ::isatty(STDOUT_FILENO) == 1; }
-
-}  // namespace
-
-Study LoadStudy(const std::string& path) {
-  const toml::table study = ParseFile(path);
-  const std::set<std::string> known = {"name", "base", "repetitions", "seed", "config", "axes"};
-  for (const auto& [k, node] : study) {
-    if (!known.count(std::string(k.str()))) {
-      throw ConfigError(fmt::format("{}: unknown study key '{}': expected one of name, base, "
-                                    "repetitions, seed, [config], [[axes]]",
-                                    path, k.str()));
-    }
-  }
-  Study out;
-  out.source = path;
-  out.name = study["name"].value_or(fs::path(path).stem().string());
-  toml::table base;
-  if (const auto b = study["base"].value<std::string>(); b && !b->empty()) {
-    base = ParseFile(fs::path(path).parent_path() / *b);
-  }
-  if (const auto* overrides = study["config"].as_table()) Merge(base, *overrides);
-  const std::int64_t repetitions = study["repetitions"].value_or(std::int64_t{1});
-  const std::int64_t seed = study["seed"].value_or(std::int64_t{0});
-  if (repetitions < 1) {
-    throw ConfigError(fmt::format("{}: study key 'repetitions' = {} is invalid: expected an integer >= 1",
-                                  path, repetitions));
-  }
-
+std::vector<Axis> ParseAxes(const toml::table& study, const std::string& path) {
   std::vector<Axis> axes;
   if (const auto* list = study["axes"].as_array()) {
     for (std::size_t a = 0; a < list->size(); ++a) {
@@ -159,8 +132,15 @@ Study LoadStudy(const std::string& path) {
       axes.push_back(std::move(axis));
     }
   }
+  return axes;
+}
 
-  // Cartesian product, last axis fastest, then repetitions.
+// Cartesian product of the axes (last fastest), then repetitions; every run's configuration
+// is parsed, validated and checked against its controller (CheckSetup) before anything runs.
+std::vector<SweepRun> ExpandRuns(const toml::table& base, const std::vector<Axis>& axes,
+                                 std::int64_t repetitions, std::int64_t seed,
+                                 const std::string& path) {
+  std::vector<SweepRun> runs;
   std::size_t total = static_cast<std::size_t>(repetitions);
   for (const Axis& axis : axes) total *= axis.values.size();
   std::map<std::string, int> seen;
@@ -190,10 +170,12 @@ Study LoadStudy(const std::string& path) {
     }
     std::ostringstream text;
     text << table;
+    const std::string source = fmt::format("{} run {}", path, i);
+    run.config = ParseConfig(text.str(), source);
     try {
-      run.config = ParseConfig(text.str(), fmt::format("{} run {}", path, i));
+      CheckSetup(run.config);
     } catch (const ConfigError& e) {
-      throw ConfigError(e.what());
+      throw ConfigError(source + ": " + e.what());
     }
     run.run_id = RunId(run.config);
     if (const auto it = seen.find(run.run_id); it != seen.end()) {
@@ -202,8 +184,43 @@ Study LoadStudy(const std::string& path) {
                                     path, it->second, i, run.run_id));
     }
     seen[run.run_id] = static_cast<int>(i);
-    out.runs.push_back(std::move(run));
+    runs.push_back(std::move(run));
   }
+  return runs;
+}
+
+bool StdoutIsTerminal() { return ::isatty(STDOUT_FILENO) == 1; }
+
+}  // namespace
+
+Study LoadStudy(const std::string& path) {
+  const toml::table study = ParseFile(path);
+  const std::set<std::string> known = {"name", "base", "repetitions", "seed", "config", "axes"};
+  for (const auto& [k, node] : study) {
+    if (!known.count(std::string(k.str()))) {
+      throw ConfigError(fmt::format("{}: unknown study key '{}': expected one of name, base, "
+                                    "repetitions, seed, [config], [[axes]]",
+                                    path, k.str()));
+    }
+  }
+  Study out;
+  out.source = path;
+  out.name = study["name"].value_or(fs::path(path).stem().string());
+  toml::table base;
+  if (const auto b = study["base"].value<std::string>(); b && !b->empty()) {
+    base = ParseFile(fs::path(path).parent_path() / *b);
+  }
+  if (const auto* overrides = study["config"].as_table()) Merge(base, *overrides);
+  const std::int64_t repetitions = study["repetitions"].value_or(std::int64_t{1});
+  const std::int64_t seed = study["seed"].value_or(std::int64_t{0});
+  if (repetitions < 1) {
+    throw ConfigError(fmt::format("{}: study key 'repetitions' = {} is invalid: expected an integer >= 1",
+                                  path, repetitions));
+  }
+
+  const std::vector<Axis> axes = ParseAxes(study, path);
+
+  out.runs = ExpandRuns(base, axes, repetitions, seed, path);
   return out;
 }
 
@@ -284,56 +301,129 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
   return report;
 }
 
+namespace {
+
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string CsvField(const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) return text;
+  std::string q = "\"";
+  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// An axis value as a table cell: strings without their TOML quotes, everything else as written.
+std::string AxisCell(const std::string& toml_text) {
+  if (toml_text.size() >= 2 && toml_text.front() == '"' && toml_text.back() == '"') {
+    return toml_text.substr(1, toml_text.size() - 2);
+  }
+  return toml_text;
+}
+
+// One run's data file without its header; the header must equal `*header` (set by the first).
+std::string DataRows(const fs::path& file, std::string* header) {
+  std::ifstream in(file);
+  std::string first, line, text;
+  if (!in || !std::getline(in, first) || first.empty()) {
+    throw ConfigError(fmt::format("merge: cannot use '{}': missing, empty or unreadable", file.string()));
+  }
+  if (header->empty()) *header = first;
+  if (first != *header) {
+    throw ConfigError(fmt::format("merge: cannot use '{}': its columns ({}) differ from the other "
+                                  "runs' ({}); merge runs of one gain space together",
+                                  file.string(), first, *header));
+  }
+  while (std::getline(in, line)) text += line + "\n";
+  return text;
+}
+
+nlohmann::json ReadManifest(const fs::path& file) {
+  std::ifstream in(file);
+  try {
+    nlohmann::json m = nlohmann::json::parse(in);
+    if (!m.is_object() || !m.contains("result") || !m["result"].is_object()) {
+      throw std::runtime_error("no result object");
+    }
+    return m;
+  } catch (const std::exception& e) {
+    throw ConfigError(fmt::format("merge: cannot use '{}': {}", file.string(), e.what()));
+  }
+}
+
+std::string JsonCell(const nlohmann::json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_float()) return fmt::format("{}", v.get<double>());
+  return v.dump();
+}
+
+// runs.csv: one row per run, one column per axis key and per gain (pandas reads it as is).
+std::string RunsTable(const std::map<std::string, nlohmann::json>& manifests) {
+  std::vector<std::string> axis_keys, gains;
+  auto add = [](std::vector<std::string>* v, const std::string& k) {
+    if (std::find(v->begin(), v->end(), k) == v->end()) v->push_back(k);
+  };
+  for (const auto& [id, m] : manifests) {
+    if (m.contains("axes") && m["axes"].is_object()) {
+      for (const auto& [k, v] : m["axes"].items()) {
+        if (k != "repetition") add(&axis_keys, k);
+      }
+    }
+    if (m["result"].contains("best_gains") && m["result"]["best_gains"].is_object()) {
+      for (const auto& [k, v] : m["result"]["best_gains"].items()) add(&gains, k);
+    }
+  }
+  std::ostringstream out;
+  out << "run_id,repetition,status,tuner";
+  for (const auto& k : axis_keys) out << "," << CsvField(k);
+  out << ",reason,experiments,iterations,final_J,best_J";
+  for (const auto& g : gains) out << ",best_" << g;
+  out << "\n";
+  for (const auto& [id, m] : manifests) {
+    const auto& res = m["result"];
+    const nlohmann::json axes = m.value("axes", nlohmann::json::object());
+    out << id << "," << (axes.contains("repetition") ? AxisCell(axes["repetition"].get<std::string>()) : "0")
+        << "," << m.value("status", "") << "," << CsvField(m.value("tuner", ""));
+    for (const auto& k : axis_keys) {
+      out << "," << (axes.contains(k) ? CsvField(AxisCell(axes[k].get<std::string>())) : "");
+    }
+    out << "," << res.value("reason", "") << "," << JsonCell(res.value("experiments", nlohmann::json()))
+        << "," << JsonCell(res.value("iterations", nlohmann::json())) << ","
+        << JsonCell(res.value("final_J", nlohmann::json())) << ","
+        << JsonCell(res.value("best_J", nlohmann::json()));
+    const nlohmann::json best = res.value("best_gains", nlohmann::json::object());
+    for (const auto& g : gains) out << "," << (best.contains(g) ? JsonCell(best[g]) : "");
+    out << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace
+
 int MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir) {
   std::map<std::string, fs::path> runs;  // sorted by run id
   for (const std::string& dir : dirs) {
     const fs::path root = fs::path(dir) / "runs";
-    if (!fs::exists(root)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
+    if (!fs::is_directory(root)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
     for (const auto& entry : fs::directory_iterator(root)) {
       if (entry.is_directory() && IsCompleteRun(entry.path().string())) {
         runs.emplace(entry.path().filename().string(), entry.path());
       }
     }
   }
-  auto body = [](const fs::path& file, bool with_header) {
-    std::ifstream in(file);
-    std::string line, text;
-    bool first = true;
-    while (std::getline(in, line)) {
-      if (first && !with_header) {
-        first = false;
-        continue;
-      }
-      first = false;
-      text += line + "\n";
-    }
-    return text;
-  };
-  std::string experiments, iterations;
-  std::ostringstream summary;
-  summary << "run_id,tuner,reason,experiments,best_J,best_kp,best_kd,axes\n";
-  bool header = true;
+  if (runs.empty()) {
+    throw ConfigError(fmt::format("merge: no complete run under {}/runs", fmt::join(dirs, "/runs, ")));
+  }
+  std::map<std::string, nlohmann::json> manifests;
+  std::string experiments, iterations, experiments_header, iterations_header;
   for (const auto& [id, path] : runs) {
-    experiments += body(path / "experiments.csv", header);
-    iterations += body(path / "iterations.csv", header);
-    header = false;
-    std::ifstream in(path / "manifest.json");
-    const nlohmann::json m = nlohmann::json::parse(in);
-    const auto& res = m["result"];
-    std::string axes;
-    if (m.contains("axes")) {
-      for (const auto& [k, v] : m["axes"].items()) axes += (axes.empty() ? "" : "; ") + k + " = " + v.get<std::string>();
-    }
-    std::replace(axes.begin(), axes.end(), '"', '\'');
-    summary << fmt::format("{},{},{},{},{},{},{},\"{}\"\n", id, m.value("tuner", ""),
-                           res.value("reason", ""), res.value("experiments", 0),
-                           res["best_J"].is_null() ? std::string("inf") : fmt::format("{}", res["best_J"].get<double>()),
-                           res["best_rho"][0].get<double>(), res["best_rho"][1].get<double>(), axes);
+    manifests[id] = ReadManifest(path / "manifest.json");
+    experiments += DataRows(path / "experiments.csv", &experiments_header);
+    iterations += DataRows(path / "iterations.csv", &iterations_header);
   }
   const fs::path out = out_dir;
-  WriteFileAtomically(out / "experiments.csv", experiments);
-  WriteFileAtomically(out / "iterations.csv", iterations);
-  WriteFileAtomically(out / "runs.csv", summary.str());
+  WriteFileAtomically(out / "experiments.csv", experiments_header + "\n" + experiments);
+  WriteFileAtomically(out / "iterations.csv", iterations_header + "\n" + iterations);
+  WriteFileAtomically(out / "runs.csv", RunsTable(manifests));
   return static_cast<int>(runs.size());
 }
 

@@ -10,23 +10,37 @@
 
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
+#include "experiments/setup/setup.h"
 #include "experiments/tuner_registry.h"
-#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
 
 namespace fs = std::filesystem;
 
+std::string Join(const std::vector<std::string>& names, const std::string& prefix = "") {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ",") + prefix + n;
+  return out;
+}
+
+std::string Values(const GainVector& v) {
+  std::string out;
+  for (Eigen::Index i = 0; i < v.size(); ++i) out += (i ? "," : "") + fmt::format("{}", v[i]);
+  return out;
+}
+
 // Rows of experiments.csv, kept in memory and written once at the end.
 class ExperimentLog final : public ExperimentObserver {
  public:
-  ExperimentLog(std::string run_id, std::string tuner) : run_id_(std::move(run_id)), tuner_(std::move(tuner)) {
-    rows_ << "run_id,tuner,experiment,kp,kd,injected,completed,J,J_tracking,J_effort,best_J\n";
+  ExperimentLog(std::string run_id, std::string tuner, const std::vector<std::string>& names)
+      : run_id_(std::move(run_id)), tuner_(std::move(tuner)) {
+    rows_ << "run_id,tuner,experiment," << Join(names)
+          << ",injected,completed,J,J_tracking,J_effort,best_J\n";
   }
   void OnExperiment(const ExperimentRecord& r) override {
-    rows_ << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", run_id_, tuner_, r.index + 1, r.rho[0],
-                         r.rho[1], r.injected ? 1 : 0, r.ok ? 1 : 0, r.J, r.parts.tracking,
+    rows_ << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", run_id_, tuner_, r.index + 1,
+                         Values(r.rho), r.injected ? 1 : 0, r.ok ? 1 : 0, r.J, r.parts.tracking,
                          r.parts.effort, r.best_J);
   }
   std::string str() const { return rows_.str(); }
@@ -36,10 +50,45 @@ class ExperimentLog final : public ExperimentObserver {
   std::ostringstream rows_;
 };
 
+// iterations.csv; grad_*: the tuner's gradient estimate at the previous iterate (empty when it
+// has none).
+std::string IterationsCsv(const std::string& run_id, const std::string& tuner,
+                          const std::vector<std::string>& names, const TuneSummary& summary) {
+  std::ostringstream out;
+  out << "run_id,tuner,iteration,experiments," << Join(names) << ",J,J_tracking,J_effort,"
+      << Join(names, "grad_") << "\n";
+  for (const IterationInfo& it : summary.trace) {
+    const std::string grad = it.gradient ? Values(*it.gradient)
+                                         : std::string(names.size() - 1, ',');
+    out << fmt::format("{},{},{},{},{},{},{},{},{}\n", run_id, tuner, it.iteration,
+                       it.experiments, Values(it.rho), it.J, it.parts.tracking, it.parts.effort,
+                       grad);
+  }
+  return out.str();
+}
+
+nlohmann::json ResultJson(const TuningRunResult& result, const TuneSummary& summary,
+                          const std::vector<std::string>& names) {
+  nlohmann::json best = nlohmann::json::object();
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    best[names[i]] = result.best_rho.size() > static_cast<Eigen::Index>(i)
+                         ? nlohmann::json(result.best_rho[static_cast<Eigen::Index>(i)])
+                         : nlohmann::json(nullptr);
+  }
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"reason", result.reason},
+          {"message", summary.message},
+          {"experiments", result.experiments},
+          {"iterations", summary.iterations},
+          {"best_J", number(result.best_J)},
+          {"best_gains", best},
+          {"final_J", number(summary.trace.empty() ? NAN : summary.trace.back().J)}};
+}
+
 }  // namespace
 
 std::string RunId(const Config& config) {
-  const std::string text = ToToml(config);
+  const std::string text = CanonicalValues(config);
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : text) {
     h ^= c;
@@ -61,12 +110,14 @@ bool IsCompleteRun(const std::string& run_dir) {
 
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir, const std::string& command,
                           const std::vector<std::pair<std::string, std::string>>& axes) {
-  Validate(config);
+  const Setup setup = BuildSetup(config);
   TuningRunResult result;
   result.run_id = RunId(config);
   result.tuner = config.tuner.kind;
-  auto tuner = TunerRegistry::Global().Create(config.tuner.kind, config);  // validates the name
+  result.gain_names = setup.gains.names;
+  auto tuner = TunerRegistry::Global().CreateFor(config.tuner.kind, config, setup.gains.box);
   nlohmann::json manifest = NewManifest(command);
+  manifest["started"] = UtcNow();  // this run's start (a sweep runs many in one process)
   manifest["run_id"] = result.run_id;
   manifest["axes"] = nlohmann::json::object();
   for (const auto& [k, v] : axes) manifest["axes"][k] = v;
@@ -74,13 +125,8 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
                        {"tuner.seed", config.tuner.seed},
                        {"scenario.uncertainty.seed", config.scenario.uncertainty.seed}};
 
-  const LambdaChoice lambda = ResolveLambda(config);
-  const Scenario scenario = BuildScenario(config);
-  auto experiment = std::make_shared<const Experiment>(
-      scenario, std::make_shared<RobustController>(scenario.system), BuildSimulationOptions(config));
-  Problem problem(MakeSimulatedRunner(experiment), lambda.value, BuildGainBox(config), config.tuner.budget);
-  problem.set_noisy(config.noise.sigma_y > 0 || config.noise.sigma_ydot > 0);
-  ExperimentLog log(result.run_id, tuner->name());
+  Problem problem = setup.MakeProblem(config.tuner.budget);
+  ExperimentLog log(result.run_id, tuner->name(), setup.gains.names);
   TuneOptions options;
   options.max_iterations = config.tuner.max_iterations;
   options.budget = config.tuner.budget;
@@ -88,41 +134,30 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   options.seed = config.tuner.seed;
   options.observers = {&log};
   TuneSummary summary;
-  std::string status = "complete";
   try {
-    summary = tuner->Tune(problem, BuildInitialGains(config), options);
+    summary = tuner->Tune(problem, setup.gains.initial, options);
   } catch (const std::exception& e) {  // invalid ρ0 or options: the run ends, the sweep goes on
     summary.reason = StopReason::kFailure;
     summary.message = e.what();
   }
   result.reason = ToString(summary.reason);
+  result.message = summary.message;
   result.experiments = problem.experiments_used();
   result.best_J = problem.best_J();
   result.best_rho = problem.best_rho();
 
-  std::ostringstream iterations;
-  // grad_*: the tuner's gradient estimate at the previous iterate (empty when it has none).
-  iterations << "run_id,tuner,iteration,experiments,kp,kd,J,J_tracking,J_effort,grad_kp,grad_kd\n";
-  for (const IterationInfo& it : summary.trace) {
-    const std::string grad = it.gradient ? fmt::format("{},{}", (*it.gradient)[0], (*it.gradient)[1]) : ",";
-    iterations << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", result.run_id, tuner->name(), it.iteration,
-                              it.experiments, it.rho[0], it.rho[1], it.J, it.parts.tracking,
-                              it.parts.effort, grad);
-  }
   const fs::path dir = run_dir;
   WriteFileAtomically(dir / "config.toml", ToToml(config));
   WriteFileAtomically(dir / "experiments.csv", log.str());
-  WriteFileAtomically(dir / "iterations.csv", iterations.str());
+  WriteFileAtomically(dir / "iterations.csv",
+                      IterationsCsv(result.run_id, tuner->name(), setup.gains.names, summary));
   manifest["tuner"] = tuner->name();
-  manifest["lambda"] = lambda.value;
-  manifest["lambda_how"] = lambda.how;
-  manifest["result"] = {{"reason", result.reason},
-                        {"message", summary.message},
-                        {"experiments", result.experiments},
-                        {"best_J", std::isfinite(result.best_J) ? nlohmann::json(result.best_J) : nlohmann::json(nullptr)},
-                        {"best_rho", {result.best_rho[0], result.best_rho[1]}},
-                        {"iterations", summary.iterations}};
-  manifest["status"] = status;
+  manifest["controller"] = setup.controller->name();
+  manifest["gain_names"] = setup.gains.names;
+  manifest["lambda"] = setup.lambda.value;
+  manifest["lambda_how"] = setup.lambda.how;
+  manifest["result"] = ResultJson(result, summary, setup.gains.names);
+  manifest["status"] = "complete";
   manifest["finished"] = UtcNow();
   WriteFileAtomically(dir / "manifest.json", manifest.dump(2) + "\n");
   return result;

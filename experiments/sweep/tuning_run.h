@@ -17,20 +17,23 @@
 
 namespace tunebench {
 
-// The run id: 16 hex digits of a 64-bit FNV-1a hash of the effective configuration's TOML.
+// The run id: 16 hex digits of a 64-bit FNV-1a hash of the effective configuration's values in
+// canonical form (CanonicalValues: no documentation, no key order), so rewording a comment or
+// reordering a file keeps ids, and changing any value changes them.
 std::string RunId(const Config& config);
 
 struct TuningRunResult {
   std::string run_id;
   std::string tuner;
-  std::string reason;
+  std::string reason, message;
+  std::vector<std::string> gain_names;
   int experiments = 0;
   double best_J = 0;
   GainVector best_rho;
 };
 
-// Runs config.tuner.kind on config's scenario from tuner.initial_gains within tuner.budget and
-// tuner.max_iterations, and writes the run folder. A tuner failure is a result (its reason is
+// Runs config.tuner.kind on the set-up of `config` (experiments/setup) from its ρ0 within
+// tuner.budget and tuner.max_iterations, and writes the run folder. A tuner failure is a result (its reason is
 // "failure"), not an exception; bad configuration throws ConfigError before anything is written.
 // `axes` (key → value text) goes into the manifest, so merged results can be grouped by it.
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir,

@@ -17,6 +17,11 @@ bool ArcController::Options::IsValid(int h, std::string* error) const {
     *error = fmt::format("controller.arc.{} = {} is invalid: expected a finite number > 0", key, v);
     return false;
   };
+  if (!(std::isfinite(box_factor) && box_factor > 1)) {
+    *error = fmt::format("controller.arc.box_factor = {} is invalid: expected a finite number > 1",
+                         box_factor);
+    return false;
+  }
   if (!positive("kappa", kappa) || !positive("k1", k1) || !positive("k2", k2) ||
       !positive("alpha0", alpha0) || !positive("epsilon", epsilon)) {
     return false;
@@ -63,6 +68,17 @@ ArcController::ArcController(std::shared_ptr<const MechanicalSystem> system, int
   }
 }
 
+std::vector<GainSpec> ArcController::gain_specs() const {
+  const double f = options_.box_factor;
+  auto spec = [f](const char* name, const char* unit, const char* what, double value) {
+    return GainSpec{name, unit, what, value, value / f, value * f, value / 2, value * 2, true};
+  };
+  return {spec("kappa", "1/s", "κ: gain of the linear feedback p2 = −κ M̄ v", options_.kappa),
+          spec("k1", "", "k1: adaptation gain of α̂", options_.k1),
+          spec("k2", "1/s", "k2: leakage of α̂", options_.k2),
+          spec("epsilon", "", "ε: boundary layer of p3", options_.epsilon)};
+}
+
 ControllerStateVector ArcController::InitialState() const {
   ControllerStateVector z(1);
   z[0] = options_.alpha0;
@@ -83,9 +99,10 @@ bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
   const double pi = alpha * pi_hat;
   const PositionVector mu = v * pi;
   const double mu_norm = mu.norm();
-  const double gamma = mu_norm > options_.epsilon ? 1.0 / mu_norm : 1.0 / options_.epsilon;
+  const double kappa = in.gains[0], epsilon = in.gains[3];
+  const double gamma = mu_norm > epsilon ? 1.0 / mu_norm : 1.0 / epsilon;
   // p2 + p3 = −M̄ (κ v + γ Π μ)
-  const PositionVector feedback = -(terms.M * (options_.kappa * v + gamma * pi * mu));
+  const PositionVector feedback = -(terms.M * (kappa * v + gamma * pi * mu));
 
   out->mu1 = terms.mu1;
   MassMatrix M_inv;
@@ -105,7 +122,7 @@ bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
   }
   out->tau = out->mu1 + out->mu2;
   out->state_derivative.resize(1);
-  out->state_derivative[0] = options_.k1 * pi_hat * v.norm() - options_.k2 * alpha;
+  out->state_derivative[0] = in.gains[1] * pi_hat * v.norm() - in.gains[2] * alpha;
   return true;
 }
 

@@ -16,6 +16,8 @@
 //   τ  = B⁺ (p1 + p2 + p3)
 //   dα̂/dt = k1 Π̂ ‖v‖ − k2 α̂                     (leakage; α̂ is the controller's one state)
 //
+// Gains ρ = [κ, k1, k2, ε] arrive per experiment (ExperimentInput::gains), so ARC can be tuned.
+//
 // Trace conventions: mu1 = B⁺ p1, mu2 = B⁺ (p2 + p3), and w = A M̄⁻¹ B mu2, the constraint-space
 // command of the feedback part (for the robust controller the same formula gives its w).
 #pragma once
@@ -32,6 +34,8 @@ namespace tunebench {
 
 class ArcController final : public Controller {
  public:
+  // κ, k1, k2 and ε are the controller's gains ρ = [κ, k1, k2, ε] (what a tuner changes); the
+  // values here are their configured defaults. α̂(0) and P are fixed design choices.
   struct Options {
     Eigen::MatrixXd P;      // h × h, symmetric positive definite; empty means identity
     double kappa = 5.0;     // κ > 0
@@ -39,6 +43,9 @@ class ArcController final : public Controller {
     double k2 = 0.1;        // leakage > 0
     double alpha0 = 0.1;    // α̂(0) > 0
     double epsilon = 0.1;   // boundary layer ε > 0 (≤ 0.01 is unstable when sampled at 1 ms)
+    // Default tuning box: each gain in [value / box_factor, value × box_factor] (ε's lower end
+    // reaches the sampled boundary layer's diverging region), starts within a factor 2.
+    double box_factor = 10.0;
     // Names the field, the value and the bound; `h` is the number of constraints.
     bool IsValid(int h, std::string* error) const;
   };
@@ -48,7 +55,8 @@ class ArcController final : public Controller {
                 Options options);
 
   std::string name() const override { return "arc"; }
-  std::vector<std::string> gain_names() const override { return {}; }
+  std::vector<GainSpec> gain_specs() const override;
+  int num_gains() const override { return 4; }  // κ, k1, k2, ε
   int num_states() const override { return 1; }
   ControllerStateVector InitialState() const override;
   bool Compute(const ControllerInput& input, ControllerOutput* output,

@@ -35,14 +35,31 @@ struct ControllerOutput {
   ControllerStateVector state_derivative;  // d(state)/dt (num_states())
 };
 
+// One tunable parameter of a controller: what a tuner may change, with the defaults a study
+// starts from. The controller declares them; configs may override the box and the start.
+struct GainSpec {
+  std::string name;         // config and CSV name: "kp", "kd_2", "kappa"
+  std::string unit;         // for documentation: "1/s²", "" when dimensionless
+  std::string description;  // one line
+  double value = 1.0;       // the configured value (used when the gain is not tuned)
+  double lower = 0.0, upper = 0.0;              // default tuning box
+  double start_lower = 0.0, start_upper = 0.0;  // default box of random starting points
+  bool log_scale = true;    // tuners search log ρ (the box then needs lower > 0)
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
 
   virtual std::string name() const = 0;
-  // Names of the tunable gains ρ, in order ({"kp", "kd"} for the robust controller).
-  virtual std::vector<std::string> gain_names() const = 0;
-  int num_gains() const { return static_cast<int>(gain_names().size()); }
+  // The tunable gains ρ, in order ({kp, kd} for the robust controller; {} for nominal).
+  virtual std::vector<GainSpec> gain_specs() const = 0;
+  std::vector<std::string> gain_names() const;
+  // gain_specs().size(), without building the specs (ValidateGains runs before every experiment
+  // and allocates nothing when the gains are valid).
+  virtual int num_gains() const { return static_cast<int>(gain_specs().size()); }
+  // Each spec's value: the gains a configured controller runs with when nothing is tuned.
+  GainVector DefaultGains() const;
   // Empty-message contract: returns false and sets *error naming the gain and the bound.
   virtual bool ValidateGains(const GainVector& gains, std::string* error) const;
 

@@ -1,18 +1,66 @@
 #include "lib/control/robust_controller.h"
 
+#include <stdexcept>
+
+#include <fmt/format.h>
+
 namespace tunebench {
+
+std::string ToString(RobustController::Layout layout) {
+  return layout == RobustController::Layout::kShared ? "shared" : "per_constraint";
+}
+
+RobustController::RobustController(std::shared_ptr<const MechanicalSystem> system,
+                                   const Gains& gains, const UdwadiaKalaba::Options& options)
+    : uk_(std::move(system), options), gains_(gains) {
+  if (gains_.layout == Layout::kPerConstraint && gains_.num_constraints < 1) {
+    throw std::invalid_argument(fmt::format(
+        "RobustController: per-constraint gains need num_constraints >= 1, got {}",
+        gains_.num_constraints));
+  }
+}
+
+std::vector<GainSpec> RobustController::gain_specs() const {
+  const Gains& g = gains_;
+  auto kp = [&](const std::string& suffix, const std::string& of) {
+    return GainSpec{"kp" + suffix, "1/s²", "proportional gain on β1" + of, g.kp, g.kp_lower,
+                    g.kp_upper, g.kp_start_lower, g.kp_start_upper, true};
+  };
+  auto kd = [&](const std::string& suffix, const std::string& of) {
+    return GainSpec{"kd" + suffix, "1/s", "derivative gain on β2" + of, g.kd, g.kd_lower,
+                    g.kd_upper, g.kd_start_lower, g.kd_start_upper, true};
+  };
+  if (g.layout == Layout::kShared) return {kp("", ""), kd("", "")};
+  std::vector<GainSpec> specs;
+  for (int j = 1; j <= g.num_constraints; ++j) {
+    const std::string of = fmt::format(" of constraint {}", j);
+    specs.push_back(kp(fmt::format("_{}", j), of));
+    specs.push_back(kd(fmt::format("_{}", j), of));
+  }
+  return specs;
+}
 
 bool RobustController::Compute(const ControllerInput& in, ControllerOutput* out,
                                std::string* error) const {
   UdwadiaKalabaTerms terms;
   if (!uk_.Compute(in.t, in.q, in.qdot, in.constraint, &terms, error)) return false;
-  const double kp = in.gains[0], kd = in.gains[1];
   // Plain loops over h and m rather than Eigen expressions: these are 1- and 2-element vectors
   // on the hot path, where each dynamic-size expression's size dispatch costs more than its
   // arithmetic. K w sums over j in Eigen's order (sequential for the h ≤ 3 of practice).
   const int h = static_cast<int>(in.y.size()), m = static_cast<int>(terms.mu1.size());
   out->w.resize(h);
-  for (int j = 0; j < h; ++j) out->w[j] = kp * (in.r[j] - in.y[j]) + kd * (in.rdot[j] - in.ydot[j]);
+  // Shared gains: ρ = [kp, kd] (stride 0); per constraint: ρ = [kp_1, kd_1, kp_2, …] (stride 2).
+  const int stride = gains_.layout == Layout::kShared ? 0 : 2;
+  if (stride * h > in.gains.size()) {
+    *error = fmt::format("the robust controller has per-constraint gains for {} constraints, "
+                         "the task has {}",
+                         gains_.num_constraints, h);
+    return false;
+  }
+  for (int j = 0; j < h; ++j) {
+    const double kp = in.gains[stride * j], kd = in.gains[stride * j + 1];
+    out->w[j] = kp * (in.r[j] - in.y[j]) + kd * (in.rdot[j] - in.ydot[j]);
+  }
   out->mu1.resize(m);
   out->mu2.resize(m);
   out->tau.resize(m);

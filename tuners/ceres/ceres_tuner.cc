@@ -159,10 +159,10 @@ class ExperimentResiduals final : public ceres::CostFunction {
 
   GainVector ToRho(const Eigen::VectorXd& x) const {
     // exp(log ρ) may land an ulp outside the box; the projection keeps Problem::Run happy.
-    return problem_.box().Project(options_.log_gains ? GainVector(x.array().exp()) : GainVector(x));
+    return problem_.box().FromSearch(x, options_.log_gains);
   }
   Eigen::VectorXd ToSolver(const GainVector& rho) const {
-    return options_.log_gains ? Eigen::VectorXd(rho.array().log()) : Eigen::VectorXd(rho);
+    return problem_.box().ToSearch(rho, options_.log_gains);
   }
   const Eigen::VectorXd& lower() const { return lower_; }
   const Eigen::VectorXd& upper() const { return upper_; }

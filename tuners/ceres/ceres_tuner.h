@@ -70,10 +70,29 @@ class CeresTuner final : public Tuner {
     int max_num_consecutive_invalid_steps = 5;  // failed trial experiments in a row before FAILURE
     int num_threads = 1;  // Ceres threads; 1 keeps runs reproducible (one residual block anyway)
     bool IsValid(std::string* error) const;
+
+    // Every configurable option once (the method comes from the tuner's registry name).
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("relative_step", &relative_step,
+              "difference step as a fraction of ρ, (0, 0.5] (1e-7: the measured best forward step)");
+      v.Field("central_differences", &central_differences,
+              "1 + 4 experiments per Jacobian instead of 1 + 2 (use relative_step ≈ 1e-6)");
+      v.Field("log_gains", &log_gains, "solve in log ρ (log-scale gains)");
+      v.Field("reuse_point_evaluation", &reuse_point_evaluation,
+              "an accepted trial point's experiment is its Jacobian's base (exact when noise-free)");
+      v.Field("function_tolerance", &function_tolerance, "Ceres |ΔJ|/J tolerance >= 0");
+      v.Field("gradient_tolerance", &gradient_tolerance, "Ceres gradient tolerance >= 0");
+      v.Field("parameter_tolerance", &parameter_tolerance, "Ceres step tolerance >= 0");
+      v.Field("initial_trust_region_radius", &initial_trust_region_radius, "> 0");
+      v.Field("max_num_consecutive_invalid_steps", &max_num_consecutive_invalid_steps,
+              "failed trial experiments in a row before Ceres gives up, >= 0");
+    }
   };
 
   explicit CeresTuner(const Options& options);  // throws std::invalid_argument
   std::string name() const override;
+  int default_max_iterations() const override { return 1000; }  // the budget binds first
   const Options& options() const { return options_; }
 
   // Where the experiments of the last Tune() went (point_experiments + probe_experiments ==

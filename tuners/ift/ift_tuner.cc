@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 namespace tunebench {
 
@@ -43,6 +44,21 @@ bool IftTuner::Options::IsValid(std::string* error) const {
 IftTuner::IftTuner(const Options& options) : options_(options) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+bool IftTuner::Accepts(const GainBox& box, std::string* error) const {
+  const bool pd = box.size() == 2 && (box.names.empty() ||
+                                      (box.names[0] == "kp" && box.names[1] == "kd"));
+  if (!pd) {
+    std::vector<std::string> names;
+    for (int i = 0; i < box.size(); ++i) names.push_back(box.name(i));
+    *error = fmt::format("IFT's gradient filters are those of the PD law w = kp (r − β1) + kd "
+                         "(ṙ − β2), so it tunes exactly the gains [kp, kd]; this problem has [{}] "
+                         "(use a derivative-free tuner, e.g. nlopt-ln_bobyqa)",
+                         fmt::join(names, ", "));
+    return false;
+  }
+  return true;
 }
 
 double IftTuner::StepSize(int k) const {

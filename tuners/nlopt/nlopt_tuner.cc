@@ -80,7 +80,9 @@ struct Evaluator {
   // ρ for an NLopt point; projected because exp(log ub) may round just above ub.
   GainVector ToRho(const double* x) const {
     GainVector rho(problem->box().size());
-    for (int i = 0; i < rho.size(); ++i) rho[i] = log_gains ? std::exp(x[i]) : x[i];
+    for (int i = 0; i < rho.size(); ++i) {
+      rho[i] = log_gains && problem->box().is_log(i) ? std::exp(x[i]) : x[i];
+    }
     return problem->box().Project(rho);
   }
 
@@ -183,9 +185,10 @@ void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
 
   std::vector<double> lb(n), ub(n), x(n), step(n);
   for (int i = 0; i < n; ++i) {
-    lb[i] = log ? std::log(box.lower[i]) : box.lower[i];
-    ub[i] = log ? std::log(box.upper[i]) : box.upper[i];
-    x[i] = std::clamp(log ? std::log(rho0[i]) : rho0[i], lb[i], ub[i]);
+    const bool log_i = log && box.is_log(i);  // linear-scale gains are searched as they are
+    lb[i] = log_i ? std::log(box.lower[i]) : box.lower[i];
+    ub[i] = log_i ? std::log(box.upper[i]) : box.upper[i];
+    x[i] = std::clamp(log_i ? std::log(rho0[i]) : rho0[i], lb[i], ub[i]);
     step[i] = options_.initial_step * (ub[i] - lb[i]);
   }
 

@@ -39,6 +39,15 @@ class NloptTuner final : public Tuner {
     double xtol_rel = 1e-6;     // NLopt's relative x tolerance (in x), >= 0; 0 disables
     double ftol_rel = 0.0;      // NLopt's relative J tolerance, >= 0; 0 disables
     bool IsValid(std::string* error) const;
+
+    // Every configurable option once (the algorithm comes from the tuner's registry name).
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("log_gains", &log_gains, "optimise over log ρ in the log box (log-scale gains)");
+      v.Field("initial_step", &initial_step, "initial step as a fraction of the box width, (0, 1]");
+      v.Field("xtol_rel", &xtol_rel, "relative x tolerance >= 0; 0 disables");
+      v.Field("ftol_rel", &ftol_rel, "relative J tolerance >= 0; 0 disables");
+    }
   };
 
   explicit NloptTuner(const Options& options);  // throws std::invalid_argument

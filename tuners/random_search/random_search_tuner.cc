@@ -25,8 +25,8 @@ void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
                                const TuneOptions& options, TuneSummary* summary) {
   const GainBox& box = problem.box();
   const int n = box.size();
-  const GainVector lo = box.lower.array().log().matrix();
-  const GainVector width = box.upper.array().log().matrix() - lo;
+  const GainVector lo = box.SearchLower(true);  // log ρ for log-scale gains, else ρ
+  const GainVector width = box.SearchUpper(true) - lo;
   Random rng(StreamSeed(options.seed, kSampleStream));
 
   Trace trace;
@@ -36,7 +36,10 @@ void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
     if (i == 0 && options_.include_initial) {
       rho = rho0;
     } else {
-      for (int j = 0; j < n; ++j) rho[j] = std::exp(lo[j] + width[j] * rng.Uniform());
+      for (int j = 0; j < n; ++j) {
+        const double x = lo[j] + width[j] * rng.Uniform();
+        rho[j] = box.is_log(j) ? std::exp(x) : x;
+      }
       rho = box.Project(rho);  // exp(log ub) may round just above ub
     }
     if (!problem.Run(rho, &trace)) {

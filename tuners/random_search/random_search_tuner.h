@@ -19,6 +19,11 @@ class RandomSearchTuner final : public Tuner {
   struct Options {
     bool include_initial = true;  // measure ρ0 as sample 0
     bool IsValid(std::string* error) const;
+
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("include_initial", &include_initial, "the first sample is ρ0");
+    }
   };
 
   RandomSearchTuner() : RandomSearchTuner(Options{}) {}

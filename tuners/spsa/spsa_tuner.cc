@@ -48,15 +48,13 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
                        TuneSummary* summary) {
   const GainBox& box = problem.box();
   const int n = box.size();
-  const GainVector lo = box.lower.array().log().matrix();
-  const GainVector hi = box.upper.array().log().matrix();
+  const GainVector lo = box.SearchLower(true);  // log ρ for log-scale gains, else ρ
+  const GainVector hi = box.SearchUpper(true);
   auto project = [&](const GainVector& theta) -> GainVector {
     return theta.cwiseMax(lo).cwiseMin(hi);
   };
   // exp(log ub) may round just above ub.
-  auto to_rho = [&](const GainVector& theta) -> GainVector {
-    return box.Project(theta.array().exp().matrix());
-  };
+  auto to_rho = [&](const GainVector& theta) -> GainVector { return box.FromSearch(theta, true); };
 
   const int per_iteration = options_.measure_J ? 3 : 2;
   const double expected_iterations =
@@ -82,7 +80,7 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
   };
 
   Trace trace;
-  GainVector theta = project(rho0.array().log().matrix());
+  GainVector theta = project(box.ToSearch(rho0, true));
   summary->final_rho = to_rho(theta);
 
   // Iteration 0: the initial point.

@@ -27,7 +27,8 @@ class SpsaTuner final : public Tuner {
     // a of a_k; <= 0 chooses it after the first gradient estimate so that the first step moves
     // about first_step log units per coordinate: a = first_step · (1 + A)^α / mean_i |ĝ_0,i|.
     double a = 0.0;
-    double first_step = 0.1;   // [log units] target first step of the a <= 0 rule, > 0
+    double first_step = 0.5;   // [log units] target first step of the a <= 0 rule, > 0 (0.5
+                               // converged far faster than Spall's 0.1 in the tests)
     double c = 0.1;            // [log units] c of c_k, > 0
     double A = -1.0;           // stability constant; < 0: 10 % of the expected iterations,
                                // 0.1 × (budget / 2) (budget / 3 with measure_J)
@@ -36,6 +37,19 @@ class SpsaTuner final : public Tuner {
     double max_log_step = 1.0; // [log units] per-coordinate cap on |a_k ĝ_k,i|, > 0
     bool measure_J = false;    // run one more experiment at each θ_k to report J(θ_k)
     bool IsValid(std::string* error) const;
+
+    // Every option once (key, field, documentation).
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("a", &a, "a of a_k; <= 0 chooses it so the first step is about first_step");
+      v.Field("first_step", &first_step, "first step in log units, > 0");
+      v.Field("c", &c, "perturbation size c in log units, > 0");
+      v.Field("A", &A, "stability constant A; < 0: 0.1 × budget/2");
+      v.Field("alpha", &alpha, "α ∈ (0, 1]");
+      v.Field("gamma", &gamma, "γ ∈ [0, 1)");
+      v.Field("max_log_step", &max_log_step, "cap on each step coordinate, > 0");
+      v.Field("measure_J", &measure_J, "also measure J at each iterate (1 more experiment)");
+    }
   };
 
   explicit SpsaTuner(const Options& options);  // throws std::invalid_argument

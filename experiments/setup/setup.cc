@@ -1,0 +1,383 @@
+#include "experiments/setup/setup.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "lib/control/arc_controller.h"
+#include "lib/control/robust_controller.h"
+#include "lib/model/two_link_constraints.h"
+#include "lib/model/two_link_manipulator.h"
+#include "lib/model/uncertainty.h"
+#include "lib/sim/cost.h"
+
+namespace tunebench {
+namespace {
+
+std::string Repr(double v) { return fmt::format("{}", v); }
+std::string List(const std::vector<double>& v) { return fmt::format("[{}]", fmt::join(v, ", ")); }
+std::string List(const std::vector<std::string>& v) {
+  std::vector<std::string> quoted;
+  for (const auto& s : v) quoted.push_back("\"" + s + "\"");
+  return fmt::format("[{}]", fmt::join(quoted, ", "));
+}
+
+[[noreturn]] void Fail(const std::string& key, const std::string& value,
+                       const std::string& expected) {
+  throw ConfigError(
+      fmt::format("config key '{}' = {} is invalid: expected {}", key, value, expected));
+}
+
+// Experiments at the tuned gains: the untuned ones are filled in from the gain space.
+class GainSpaceRunner final : public ExperimentRunner {
+ public:
+  GainSpaceRunner(std::shared_ptr<const Experiment> e, GainSpace gains)
+      : e_(std::move(e)), gains_(std::move(gains)) {}
+  int num_samples() const override { return e_->num_samples(); }
+  int num_outputs() const override { return e_->num_constraints(); }
+  double sample_time() const override { return e_->options().sample_time; }
+  bool noisy() const override { return e_->options().noise.enabled(); }
+  void Run(const ExperimentInput& input, Trace* trace) const override {
+    ExperimentInput full = input;
+    full.gains = gains_.Full(input.gains);
+    e_->Run(full, trace);
+  }
+
+ private:
+  std::shared_ptr<const Experiment> e_;
+  GainSpace gains_;
+};
+
+std::shared_ptr<const UncertaintyModel> BuildUncertainty(const Config::Scenario::Uncertainty& u) {
+  if (u.kind == "paper") return SinusoidalUncertainty::Paper();
+  if (u.kind == "none") return std::make_shared<NoUncertainty>();
+  if (u.kind == "sinusoid") {
+    std::vector<SinusoidalUncertainty::Term> terms;
+    for (std::size_t i = 0; i < u.frequency.size(); ++i) {
+      terms.push_back({u.sin_amplitude[i], u.cos_amplitude[i], u.frequency[i]});
+    }
+    return std::make_shared<SinusoidalUncertainty>(std::move(terms));
+  }
+  if (u.kind == "constant") return std::make_shared<ConstantOffsetUncertainty>(u.offsets);
+  return MakeRandomOffsetUncertainty(u.bounds, u.seed);
+}
+
+std::shared_ptr<const Controller> BuildArcController(const Config& config, const Scenario& scenario) {
+  const int h = scenario.constraint->num_constraints();
+  const auto& c = config.controller.arc;
+  ArcController::Options o;
+  o.kappa = c.kappa;
+  o.k1 = c.k1;
+  o.k2 = c.k2;
+  o.alpha0 = c.alpha0;
+  o.epsilon = c.epsilon;
+  o.box_factor = c.box_factor;
+  if (!c.P.empty()) {
+    o.P = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        c.P.data(), h, h);
+  }
+  std::string error;
+  if (!o.IsValid(h, &error)) throw ConfigError("config key " + error);
+  return std::make_shared<ArcController>(scenario.system, h, o);
+}
+
+// One of tuner.gains' per-gain lists: empty takes the controller's, else one entry per gain.
+template <class T>
+std::vector<T> PerGain(const std::string& key, const std::vector<T>& given,
+                       const std::vector<T>& declared, const std::vector<std::string>& names) {
+  if (given.empty()) return declared;
+  if (given.size() != declared.size()) {
+    Fail(key, List(given),
+         fmt::format("{} values, one per tuned gain {}", declared.size(), List(names)));
+  }
+  return given;
+}
+
+// The tuned subset, by tuner.gains.names: indices into the controller's gains.
+std::vector<int> TunedIndices(const Config& config, const std::vector<GainSpec>& specs) {
+  std::vector<std::string> all;
+  for (const GainSpec& s : specs) all.push_back(s.name);
+  std::vector<int> index;
+  if (config.tuner.gains.names.empty()) {
+    for (int i = 0; i < static_cast<int>(specs.size()); ++i) index.push_back(i);
+    return index;
+  }
+  for (const std::string& name : config.tuner.gains.names) {
+    const auto it = std::find(all.begin(), all.end(), name);
+    if (it == all.end()) {
+      Fail("tuner.gains.names", List(config.tuner.gains.names),
+           fmt::format("names of controller '{}' gains, a subset of {}", config.controller.kind,
+                       List(all)));
+    }
+    const int i = static_cast<int>(it - all.begin());
+    if (std::find(index.begin(), index.end(), i) != index.end()) {
+      Fail("tuner.gains.names", List(config.tuner.gains.names), "each name once");
+    }
+    index.push_back(i);
+  }
+  std::sort(index.begin(), index.end());  // the controller's order, whatever the list's
+  return index;
+}
+
+// The gains of the configured controller: controller.gains, or each spec's value.
+GainVector ConfiguredGains(const Config& config, const std::vector<GainSpec>& specs) {
+  GainVector all(static_cast<Eigen::Index>(specs.size()));
+  const auto& given = config.controller.gains;
+  if (!given.empty() && given.size() != specs.size()) {
+    std::vector<std::string> names;
+    for (const GainSpec& s : specs) names.push_back(s.name);
+    Fail("controller.gains", List(given),
+         fmt::format("{} values for controller '{}': {}", specs.size(), config.controller.kind,
+                     List(names)));
+  }
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    all[static_cast<Eigen::Index>(i)] = given.empty() ? specs[i].value : given[i];
+  }
+  return all;
+}
+
+void CheckBox(const GainBox& box, const std::string& lower_key, const std::string& upper_key) {
+  for (int i = 0; i < box.size(); ++i) {
+    const bool log = box.is_log(i);
+    if (!(box.lower[i] < box.upper[i] && (!log || box.lower[i] > 0))) {
+      Fail(lower_key + " / " + upper_key,
+           fmt::format("[{}, {}] for gain '{}'", Repr(box.lower[i]), Repr(box.upper[i]),
+                       box.name(i)),
+           fmt::format("{}lower < upper{}", log ? "0 < " : "",
+                       log ? " (a log-scale gain; set tuner.gains.scale to \"linear\" for "
+                             "bounds <= 0)"
+                           : ""));
+    }
+  }
+}
+
+}  // namespace
+
+GainVector GainSpace::Full(const GainVector& tuned) const {
+  GainVector full = all_gains;
+  for (int i = 0; i < tuned.size() && i < size(); ++i) full[index[static_cast<std::size_t>(i)]] = tuned[i];
+  return full;
+}
+
+Scenario BuildScenario(const Config& config) {
+  Validate(config);
+  const auto& s = config.scenario;
+  Scenario scenario;
+  scenario.name = s.constraint;
+  TwoLinkManipulator::Options arm;
+  arm.l1 = s.two_link.l1;
+  arm.l2 = s.two_link.l2;
+  arm.g = s.two_link.g;
+  arm.m1_nominal = s.two_link.m1;
+  arm.m2_nominal = s.two_link.m2;
+  scenario.system = std::make_shared<TwoLinkManipulator>(arm);
+  if (s.constraint == "link2_horizontal") {
+    scenario.constraint = std::make_shared<LinkTwoHorizontalConstraint>();
+  } else {
+    scenario.constraint = std::make_shared<SwingingLinkConstraint>(s.swinging_link.amplitude,
+                                                                   s.swinging_link.frequency);
+  }
+  scenario.uncertainty = BuildUncertainty(s.uncertainty);
+  scenario.q0 = Eigen::Map<const Eigen::VectorXd>(s.initial_q.data(), 2);
+  scenario.qdot0 = Eigen::Map<const Eigen::VectorXd>(s.initial_qdot.data(), 2);
+  scenario.period = s.period;
+  std::string error;
+  if (!scenario.IsValid(&error)) throw ConfigError(error);
+  return scenario;
+}
+
+SimulationOptions BuildSimulationOptions(const Config& config) {
+  Validate(config);
+  SimulationOptions o;
+  o.sample_time = config.simulation.sample_time;
+  o.mode = config.simulation.mode == "digital" ? ControlMode::kDigital : ControlMode::kContinuous;
+  o.integrator = config.simulation.integrator == "rk4" ? IntegratorKind::kRk4 : IntegratorKind::kDopri5;
+  o.absolute_tolerance = config.simulation.absolute_tolerance;
+  o.relative_tolerance = config.simulation.relative_tolerance;
+  o.velocity_bound = config.simulation.velocity_bound;
+  o.noise.sigma_y = config.noise.sigma_y;
+  o.noise.sigma_ydot = config.noise.sigma_ydot;
+  o.noise.seed = config.noise.seed;
+  std::string error;
+  if (!o.IsValid(&error)) throw ConfigError(error);
+  return o;
+}
+
+std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario) {
+  Validate(config);
+  const auto& c = config.controller;
+  const int h = scenario.constraint->num_constraints();
+  if (c.kind == "arc") return BuildArcController(config, scenario);
+  if (c.kind == "nominal") return std::make_shared<NominalController>(scenario.system);
+  RobustController::Gains gains;
+  gains.layout = c.robust.layout == "per_constraint" ? RobustController::Layout::kPerConstraint
+                                                     : RobustController::Layout::kShared;
+  gains.num_constraints = h;
+  gains.kp = c.kp;
+  gains.kd = c.kd;
+  return std::make_shared<RobustController>(scenario.system, gains);
+}
+
+GainSpace BuildGainSpace(const Config& config, const Controller& controller) {
+  const std::vector<GainSpec> specs = controller.gain_specs();
+  const auto& g = config.tuner.gains;
+  GainSpace space;
+  space.all_gains = ConfiguredGains(config, specs);
+  space.index = TunedIndices(config, specs);
+  std::vector<double> lower, upper, start_lower, start_upper, initial;
+  std::vector<std::string> scale;
+  for (int i : space.index) {
+    const GainSpec& s = specs[static_cast<std::size_t>(i)];
+    space.names.push_back(s.name);
+    space.units.push_back(s.unit);
+    lower.push_back(s.lower);
+    upper.push_back(s.upper);
+    start_lower.push_back(s.start_lower);
+    start_upper.push_back(s.start_upper);
+    scale.push_back(s.log_scale ? "log" : "linear");
+    initial.push_back(space.all_gains[i]);
+  }
+  const auto& n = space.names;
+  lower = PerGain("tuner.gains.lower", g.lower, lower, n);
+  upper = PerGain("tuner.gains.upper", g.upper, upper, n);
+  scale = PerGain("tuner.gains.scale", g.scale, scale, n);
+  start_lower = PerGain("tuner.gains.start_lower", g.start_lower, start_lower, n);
+  start_upper = PerGain("tuner.gains.start_upper", g.start_upper, start_upper, n);
+  initial = PerGain("tuner.initial_gains", config.tuner.initial_gains, initial, n);
+  auto to_vector = [](const std::vector<double>& v) {
+    return GainVector(Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())));
+  };
+  for (GainBox* box : {&space.box, &space.start}) {
+    box->names = space.names;
+    for (const std::string& s : scale) box->log_scale.push_back(s == "log");
+  }
+  space.box.lower = to_vector(lower);
+  space.box.upper = to_vector(upper);
+  space.start.lower = to_vector(start_lower);
+  space.start.upper = to_vector(start_upper);
+  space.initial = to_vector(initial);
+  CheckBox(space.box, "tuner.gains.lower", "tuner.gains.upper");
+  for (int i = 0; i < space.size(); ++i) {
+    if (!(space.start.lower[i] <= space.start.upper[i] && space.start.lower[i] >= space.box.lower[i] &&
+          space.start.upper[i] <= space.box.upper[i] && (!space.start.is_log(i) || space.start.lower[i] > 0))) {
+      Fail("tuner.gains.start_lower / start_upper",
+           fmt::format("[{}, {}] for gain '{}'", Repr(space.start.lower[i]),
+                       Repr(space.start.upper[i]), n[static_cast<std::size_t>(i)]),
+           fmt::format("a start box inside the gain box [{}, {}]", Repr(space.box.lower[i]),
+                       Repr(space.box.upper[i])));
+    }
+  }
+  // ρ0 from the controller's configured gains may lie outside the box (simulate at any gains);
+  // tuning from it then fails in Tuner::Tune. A ρ0 given for tuning must lie inside.
+  if (!config.tuner.initial_gains.empty() && !space.box.Contains(space.initial)) {
+    Fail("tuner.initial_gains", List(initial),
+         fmt::format("gains inside the gain box {} – {} of {}", List(lower), List(upper), List(n)));
+  }
+  std::string error;
+  if (!controller.ValidateGains(space.all_gains, &error)) {
+    throw ConfigError("config key 'controller.gains' is invalid: " + error);
+  }
+  return space;
+}
+
+LambdaChoice ResolveLambda(const Config& config) {
+  LambdaChoice choice;
+  if (!config.cost.lambda.calibrated) {
+    choice.value = config.cost.lambda.value;
+    choice.how = fmt::format("cost.lambda = {} (given)", Repr(choice.value));
+    return choice;
+  }
+  // The criterion belongs to the scenario: calibrated on the paper's controller, noise-free,
+  // whatever controller is tuned and whatever noise the experiments carry.
+  Config calibration = config;
+  calibration.noise.sigma_y = calibration.noise.sigma_ydot = 0;
+  calibration.controller.kind = "robust";
+  calibration.controller.robust.layout = "shared";
+  calibration.controller.gains = config.cost.calibration_gains;
+  const Scenario scenario = BuildScenario(calibration);
+  const Experiment experiment(scenario, BuildController(calibration, scenario),
+                              BuildSimulationOptions(calibration));
+  ExperimentInput input;
+  input.gains = Eigen::Map<const Eigen::VectorXd>(config.cost.calibration_gains.data(), 2);
+  const Trace trace = experiment.Run(input);
+  if (!trace.status.ok()) {
+    throw ConfigError(fmt::format(
+        "cost.lambda = \"calibrated\" failed: the calibration experiment at cost.calibration_gains "
+        "= [{}, {}] did not complete ({})",
+        Repr(input.gains[0]), Repr(input.gains[1]), trace.status.message));
+  }
+  const CostParts parts = ComputeCostParts(trace);
+  const double target = config.cost.calibration_target;
+  choice.value = (target - parts.tracking) / parts.effort;
+  choice.calibrated = true;
+  choice.tracking = parts.tracking;
+  choice.effort = parts.effort;
+  if (!(choice.value >= 0) || !std::isfinite(choice.value)) {
+    Fail("cost.calibration_target", Repr(target),
+         fmt::format("a value >= the tracking part {} of J at the calibration gains, so that "
+                     "λ = (target − tracking)/effort >= 0",
+                     Repr(parts.tracking)));
+  }
+  choice.how = fmt::format(
+      "calibrated: λ = (J_target − J_track)/J_effort = ({} − {:.6g})/{:.6g} so that "
+      "J([{}, {}]) = {} (robust controller, noise-free)",
+      Repr(target), parts.tracking, parts.effort, Repr(input.gains[0]), Repr(input.gains[1]),
+      Repr(target));
+  return choice;
+}
+
+void CheckSetup(const Config& config) {
+  Validate(config);
+  const Scenario scenario = BuildScenario(config);
+  const auto controller = BuildController(config, scenario);
+  BuildGainSpace(config, *controller);
+}
+
+Setup BuildSetup(const Config& config) {
+  Setup s;
+  s.config = config;
+  Validate(config);
+  s.scenario = BuildScenario(config);
+  s.controller = BuildController(config, s.scenario);
+  s.gains = BuildGainSpace(config, *s.controller);
+  s.simulation = BuildSimulationOptions(config);
+  SimulationOptions clean = s.simulation;
+  clean.noise = NoiseOptions{};
+  s.experiment = std::make_shared<const Experiment>(s.scenario, s.controller, s.simulation);
+  s.clean_experiment = s.noisy() ? std::make_shared<const Experiment>(s.scenario, s.controller, clean)
+                                 : s.experiment;
+  s.runner = std::make_shared<GainSpaceRunner>(s.experiment, s.gains);
+  s.clean_runner = s.noisy() ? std::make_shared<GainSpaceRunner>(s.clean_experiment, s.gains)
+                             : s.runner;
+  s.lambda = ResolveLambda(config);
+  return s;
+}
+
+Problem Setup::MakeProblem(int budget) const { return Problem(runner, lambda.value, gains.box, budget); }
+
+std::shared_ptr<const ExperimentRunner> Setup::RunnerWithNoiseSeed(std::uint64_t seed) const {
+  if (!noisy()) return runner;
+  SimulationOptions o = simulation;
+  o.noise.seed = seed;
+  return std::make_shared<GainSpaceRunner>(
+      std::make_shared<const Experiment>(scenario, controller, o), gains);
+}
+
+Trace Setup::RunClean(const GainVector& tuned) const {
+  ExperimentInput input;
+  input.gains = tuned.size() == 0 ? gains.initial : tuned;
+  Trace trace;
+  clean_runner->Run(input, &trace);
+  return trace;
+}
+
+double Setup::CleanJ(const GainVector& tuned) const {
+  const Trace trace = RunClean(tuned);
+  return trace.status.ok() ? ComputeCost(trace, lambda.value)
+                           : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace tunebench
