@@ -67,7 +67,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-figures", *figures, "write the CSV only");
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
-    const Setup setup = BuildSetup(config);
+    const StudySetup setup = BuildSetup(config);
     const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
                                             setup.gains.box, *points, *threads,
                                             TerminalProgress("landscape"));

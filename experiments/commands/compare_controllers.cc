@@ -26,7 +26,7 @@ struct CompareFlags {
 };
 
 // The tuned gains: the user's (--kp/--kd), or iteration 8 of IFT on the config's set-up.
-TunedGains ChooseTunedGains(const CompareFlags& flags, const Config& config, const Setup& setup) {
+TunedGains ChooseTunedGains(const CompareFlags& flags, const Config& config, const StudySetup& setup) {
   if (flags.kp.has_value() != flags.kd.has_value()) {
     throw ConfigError("--kp and --kd go together: give both, or neither to tune by IFT");
   }
@@ -65,7 +65,7 @@ int RunComparison(const CompareFlags& flags) {
         "expected, got \"{}\" / \"{}\"",
         config.controller.kind, config.controller.robust.layout));
   }
-  const Setup setup = BuildSetup(config);
+  const StudySetup setup = BuildSetup(config);
   const TunedGains tuned = ChooseTunedGains(flags, config, setup);
   std::cout << "tunebench compare-controllers: writing to " << flags.out << "\n";
   const ComparisonResult result = RunControllerComparison(config, setup.gains.initial, tuned);

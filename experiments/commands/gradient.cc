@@ -44,7 +44,7 @@ void RegisterGradientCommand(CLI::App& app, int* exit_code) {
     }
     if (*scale) config.tuner.ift.injection_scale = **scale;
     Validate(config);
-    const Setup setup = BuildSetup(config);
+    const StudySetup setup = BuildSetup(config);
     std::string why;
     if (!IftTuner(config.tuner.ift).Accepts(setup.gains.box, &why)) throw ConfigError(why);
     const GainVector& rho = setup.gains.initial;

@@ -82,7 +82,7 @@ int RunSimulate(const SimulateFlags& flags) {
     std::cout << ToToml(config);
     return kExitOk;
   }
-  const Setup setup = BuildSetup(config);
+  const StudySetup setup = BuildSetup(config);
   const Scenario& scenario = setup.scenario;
   const auto& controller = setup.controller;
   const LambdaChoice& lambda = setup.lambda;

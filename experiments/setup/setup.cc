@@ -336,8 +336,8 @@ void CheckSetup(const Config& config) {
   BuildGainSpace(config, *controller);
 }
 
-Setup BuildSetup(const Config& config) {
-  Setup s;
+StudySetup BuildSetup(const Config& config) {
+  StudySetup s;
   s.config = config;
   Validate(config);
   s.scenario = BuildScenario(config);
@@ -356,9 +356,9 @@ Setup BuildSetup(const Config& config) {
   return s;
 }
 
-Problem Setup::MakeProblem(int budget) const { return Problem(runner, lambda.value, gains.box, budget); }
+Problem StudySetup::MakeProblem(int budget) const { return Problem(runner, lambda.value, gains.box, budget); }
 
-std::shared_ptr<const ExperimentRunner> Setup::RunnerWithNoiseSeed(std::uint64_t seed) const {
+std::shared_ptr<const ExperimentRunner> StudySetup::RunnerWithNoiseSeed(std::uint64_t seed) const {
   if (!noisy()) return runner;
   SimulationOptions o = simulation;
   o.noise.seed = seed;
@@ -366,7 +366,7 @@ std::shared_ptr<const ExperimentRunner> Setup::RunnerWithNoiseSeed(std::uint64_t
       std::make_shared<const Experiment>(scenario, controller, o), gains);
 }
 
-Trace Setup::RunClean(const GainVector& tuned) const {
+Trace StudySetup::RunClean(const GainVector& tuned) const {
   ExperimentInput input;
   input.gains = tuned.size() == 0 ? gains.initial : tuned;
   Trace trace;
@@ -374,7 +374,7 @@ Trace Setup::RunClean(const GainVector& tuned) const {
   return trace;
 }
 
-double Setup::CleanJ(const GainVector& tuned) const {
+double StudySetup::CleanJ(const GainVector& tuned) const {
   const Trace trace = RunClean(tuned);
   return trace.status.ok() ? ComputeCost(trace, lambda.value)
                            : std::numeric_limits<double>::infinity();

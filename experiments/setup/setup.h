@@ -2,7 +2,7 @@
 // controller (by controller.kind), experiments with and without noise, runners in the tuned
 // gains' coordinates, λ (resolved once, noise-free), the gain space, ρ0 and a ready Problem.
 //
-//   const Setup setup = BuildSetup(config);
+//   const StudySetup setup = BuildSetup(config);
 //   Problem problem = setup.MakeProblem(config.tuner.budget);
 //   tuner->Tune(problem, setup.gains.initial, options);
 //
@@ -51,7 +51,7 @@ struct GainSpace {
   GainVector DrawStart(Rng& rng) const;
 };
 
-struct Setup {
+struct StudySetup {
   Config config;  // the validated configuration the rest was built from
   Scenario scenario;
   std::shared_ptr<const Controller> controller;
@@ -77,7 +77,7 @@ struct Setup {
 // Everything but the experiments: scenario, controller and gain space; throws ConfigError
 // naming the key, the value and what was expected. Cheap: study files check every run with it.
 void CheckSetup(const Config& config);
-Setup BuildSetup(const Config& config);
+StudySetup BuildSetup(const Config& config);
 
 // The pieces, for the few callers that need one alone.
 Scenario BuildScenario(const Config& config);

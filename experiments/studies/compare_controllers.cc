@@ -44,7 +44,7 @@ namespace {
 
 // The configured scenario with another controller (and optionally no uncertainty). λ is not
 // needed here (the comparison reports errors and torques, not J), so it is not calibrated.
-Setup VariantSetup(const Config& config, const std::string& kind, bool nominal_plant) {
+StudySetup VariantSetup(const Config& config, const std::string& kind, bool nominal_plant) {
   Config c = config;
   c.controller.kind = kind;
   c.controller.gains.clear();
@@ -66,13 +66,13 @@ std::string Gains(const GainVector& rho) {
 
 ComparisonResult RunControllerComparison(const Config& config, const GainVector& rho_untuned,
                                          const TunedGains& tuned) {
-  const Setup robust = VariantSetup(config, "robust", false);
-  const Setup arc = VariantSetup(config, "arc", false);
-  const Setup nominal = VariantSetup(config, "nominal", false);
-  const Setup nominal_plant = VariantSetup(config, "robust", true);
+  const StudySetup robust = VariantSetup(config, "robust", false);
+  const StudySetup arc = VariantSetup(config, "arc", false);
+  const StudySetup nominal = VariantSetup(config, "nominal", false);
+  const StudySetup nominal_plant = VariantSetup(config, "robust", true);
   struct Run {
     std::string label, legend;
-    const Setup* setup;
+    const StudySetup* setup;
     GainVector gains;
   };
   const std::vector<Run> runs = {

@@ -78,8 +78,8 @@ int Threads(int requested) {
 }
 
 // The set-up compare runs on: with --noise, σ1 = σ2 = noise_fraction × RMS(y) at ρ0.
-Setup CompareSetup(const Config& base, bool noise, double* sigma) {
-  const Setup clean = BuildSetup(base);
+StudySetup CompareSetup(const Config& base, bool noise, double* sigma) {
+  const StudySetup clean = BuildSetup(base);
   *sigma = 0;
   if (!noise) return clean;
   const Trace t = clean.RunClean();
@@ -87,13 +87,13 @@ Setup CompareSetup(const Config& base, bool noise, double* sigma) {
   Config noisy = base;
   noisy.noise.sigma_y = noisy.noise.sigma_ydot = *sigma;
   noisy.cost.lambda = {false, clean.lambda.value};  // λ stays the noise-free calibration's
-  Setup s = BuildSetup(noisy);
+  StudySetup s = BuildSetup(noisy);
   s.lambda = clean.lambda;
   return s;
 }
 
 // One tuner run of repetition r: its own noise stream and tuner seed, the shared start.
-CompareRun RunOne(const Setup& setup, const std::string& tuner, int r, const GainVector& start,
+CompareRun RunOne(const StudySetup& setup, const std::string& tuner, int r, const GainVector& start,
                   double J0) {
   const Config& config = setup.config;
   CompareRun run;
@@ -133,7 +133,7 @@ CompareRun RunOne(const Setup& setup, const std::string& tuner, int r, const Gai
 }
 
 // Every tuner × repetition in parallel; each run writes only its own slot.
-std::vector<CompareRun> RunAll(const Setup& setup, const std::vector<std::string>& tuners,
+std::vector<CompareRun> RunAll(const StudySetup& setup, const std::vector<std::string>& tuners,
                                int threads) {
   const int R = setup.config.compare.repetitions;
   std::vector<GainVector> starts(R);
@@ -256,7 +256,7 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
   result.repetitions = config.compare.repetitions;
   result.budget = config.compare.budget;
   result.threads = Threads(options.threads);
-  const Setup setup = CompareSetup(config, options.noise, &result.noise_sigma);
+  const StudySetup setup = CompareSetup(config, options.noise, &result.noise_sigma);
   for (const auto& name : result.tuners) {  // names and dimensions, before anything runs
     TunerRegistry::Global().CreateFor(name, config, setup.gains.box);
   }
@@ -368,7 +368,7 @@ std::string SummaryTables(const CompareResult& result, const Config& config) {
   return r.str();
 }
 
-std::string Summary(const CompareResult& result, const Config& config, const Setup& setup) {
+std::string Summary(const CompareResult& result, const Config& config, const StudySetup& setup) {
   std::ostringstream md;
   std::vector<std::string> start_box;
   for (int i = 0; i < setup.gains.size(); ++i) {
@@ -401,7 +401,7 @@ std::string Summary(const CompareResult& result, const Config& config, const Set
 void WriteCompareResults(const CompareResult& result, const Config& config,
                          const CompareOptions& options) {
   const fs::path out = options.out_dir;
-  const Setup setup = BuildSetup(config);  // for names and boxes; runs no experiment but λ's
+  const StudySetup setup = BuildSetup(config);  // for names and boxes; runs no experiment but λ's
   WriteCurvesAndRuns(result, out);
   WriteStatistics(result, out);
   if (result.landscape) {

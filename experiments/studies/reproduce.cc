@@ -33,7 +33,7 @@ GainVector Gains(double kp, double kd) {
   return g;
 }
 
-IftRun RunIft(const Setup& setup, double a, int p, int iterations) {
+IftRun RunIft(const StudySetup& setup, double a, int p, int iterations) {
   IftTuner::Options o = setup.config.tuner.ift;
   o.step_a = a;
   o.step_p = p;
@@ -71,7 +71,7 @@ std::string Verdict(bool holds) { return holds ? "holds" : "does not hold"; }
 double Rel(const GainVector& a, const GainVector& b) { return (a - b).norm() / b.norm(); }
 
 // The step size a: the configured default, or the scan that chose it (writes calibration.csv).
-void ChooseStepSize(const Setup& setup, const ReproduceOptions& options, ReproductionResult* r) {
+void ChooseStepSize(const StudySetup& setup, const ReproduceOptions& options, ReproductionResult* r) {
   r->a = setup.config.tuner.ift.step_a;
   r->a_how = fmt::format(
       "tuner.ift.step_a = {} (the default, chosen by the scan of `tunebench reproduce "
@@ -103,7 +103,7 @@ void ChooseStepSize(const Setup& setup, const ReproduceOptions& options, Reprodu
 }
 
 // IFT's 2-experiment estimate at ρ (noise-free) against central finite differences.
-void GradientCheck(const Setup& setup, const GainVector& rho, GainVector* ift, GainVector* fd) {
+void GradientCheck(const StudySetup& setup, const GainVector& rho, GainVector* ift, GainVector* fd) {
   const double s = setup.config.tuner.ift.injection_scale;
   Trace e1, e2;
   ExperimentInput in;
@@ -118,7 +118,7 @@ void GradientCheck(const Setup& setup, const GainVector& rho, GainVector* ift, G
 }
 
 // The λ- and a-free check at the paper's own reported gains.
-void PaperGainsCheck(const Setup& setup, ReproductionResult* r) {
+void PaperGainsCheck(const StudySetup& setup, ReproductionResult* r) {
   const CostParts parts0 = ComputeCostParts(setup.RunClean(setup.gains.initial));
   const CostParts parts8 = ComputeCostParts(setup.RunClean(Gains(kPaperKp8, kPaperKd8)));
   r->ratio = parts8.Total(setup.lambda.value) / parts0.Total(setup.lambda.value);
@@ -127,7 +127,7 @@ void PaperGainsCheck(const Setup& setup, ReproductionResult* r) {
 }
 
 // The set-up line of REPORT.md, from the effective configuration.
-std::string IftSetupLine(const Setup& setup) {
+std::string IftSetupLine(const StudySetup& setup) {
   const auto& ift = setup.config.tuner.ift;
   const GainBox& box = setup.gains.box;
   const bool third = ift.third_experiment == IftTuner::ThirdExperiment::kAlways ||
@@ -159,8 +159,8 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
         config.controller.kind, config.controller.robust.layout, config.tuner.gains.names.size()));
   }
   ReproductionResult r;
-  r.setup = std::make_shared<const Setup>(BuildSetup(config));
-  const Setup& setup = *r.setup;
+  r.setup = std::make_shared<const StudySetup>(BuildSetup(config));
+  const StudySetup& setup = *r.setup;
   r.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   r.grid_points = options.grid_points;
   ChooseStepSize(setup, options, &r);
@@ -302,7 +302,7 @@ std::string LateErrorSection(const ReproductionResult& r) {
 }  // namespace
 
 std::string ReproductionReport(const ReproductionResult& r) {
-  const Setup& setup = *r.setup;
+  const StudySetup& setup = *r.setup;
   const SimulationOptions& sim = setup.simulation;
   std::ostringstream s;
   s << "# Reproduction report: IFT tuning of the robust controller (paper §5, Figs. 4–6)\n\n"

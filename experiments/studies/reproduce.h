@@ -29,7 +29,7 @@ struct IftRun {
 
 // Everything the report and the files are made of; ComputeReproduction runs every experiment.
 struct ReproductionResult {
-  std::shared_ptr<const Setup> setup;
+  std::shared_ptr<const StudySetup> setup;
   double a = 0;
   std::string a_how, calibration_csv;  // calibration_csv: set when --calibrate ran the scan
   std::vector<IftRun> runs;            // p = 2, 1, 0; 50 iterations each

@@ -368,8 +368,10 @@ std::string RunsTable(const std::map<std::string, nlohmann::json>& manifests) {
         if (k != "repetition") add(&axis_keys, k);
       }
     }
-    if (m["result"].contains("best_gains") && m["result"]["best_gains"].is_object()) {
-      for (const auto& [k, v] : m["result"]["best_gains"].items()) add(&gains, k);
+    if (m.contains("gain_names") && m["gain_names"].is_array()) {  // the controller's order
+      for (const auto& name : m["gain_names"]) {
+        if (name.is_string()) add(&gains, name.get<std::string>());
+      }
     }
   }
   std::ostringstream out;

@@ -110,7 +110,7 @@ bool IsCompleteRun(const std::string& run_dir) {
 
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir, const std::string& command,
                           const std::vector<std::pair<std::string, std::string>>& axes) {
-  const Setup setup = BuildSetup(config);
+  const StudySetup setup = BuildSetup(config);
   TuningRunResult result;
   result.run_id = RunId(config);
   result.tuner = config.tuner.kind;
