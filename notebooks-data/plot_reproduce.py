@@ -41,11 +41,24 @@ def traces_figure(folder, runs, column, ylabel, title, path, desired=None):
     save(fig, path)
 
 
+def legends(folder):
+    """label → legend from controllers.csv (the tuned gains may be IFT's i = 8 or the user's)."""
+    path = os.path.join(folder, "controllers.csv")
+    names = {"i0": "i = 0", "i8": "i = 8", "i8_nominal_plant": "i = 8, nominal plant",
+             "arc": "ARC"}
+    if os.path.exists(path):
+        table = pd.read_csv(path)
+        if "legend" in table.columns:
+            names.update(dict(zip(table["label"], table["legend"])))
+    return names
+
+
 def main(folder):
     """Draws every figure whose CSVs are in `folder` (reproduce writes all of them,
     compare-controllers the comparison ones)."""
     have = lambda *names: all(os.path.exists(os.path.join(folder, n)) for n in names)
     out = lambda name: os.path.join(folder, name)
+    L = legends(folder)
     if have("iterations_8.csv"):
         iterations_figure(out("iterations_8.csv"), "Fig. 4: IFT, 8 iterations (p = 2)",
                           out("fig4_iterations_8.png"))
@@ -54,17 +67,17 @@ def main(folder):
                           out("fig6_iterations_50.png"))
     constraint = lambda tr: tr["theta1"] + tr["theta2"]
     if have("trace_i0.csv", "trace_i8.csv", "trace_i8_nominal_plant.csv"):
-        traces_figure(folder, [("trace_i0.csv", "i = 0"), ("trace_i8.csv", "i = 8"),
-                               ("trace_i8_nominal_plant.csv", "i = 8, nominal plant")],
+        traces_figure(folder, [("trace_i0.csv", L["i0"]), ("trace_i8.csv", L["i8"]),
+                               ("trace_i8_nominal_plant.csv", L["i8_nominal_plant"])],
                       constraint, "θ1 + θ2 [rad]",
-                      "Fig. 5: constraint error, i = 0 vs i = 8 vs nominal",
+                      "Fig. 5: constraint error, untuned vs tuned vs nominal plant",
                       out("fig5_constraint_error.png"), desired=0.0)
     if have("trace_i8.csv", "trace_arc.csv"):
-        traces_figure(folder, [("trace_i8.csv", "robust, i = 8"), ("trace_arc.csv", "ARC")],
-                      constraint, "θ1 + θ2 [rad]", "Fig. 7: i = 8 vs ARC vs desired",
+        traces_figure(folder, [("trace_i8.csv", "robust, " + L["i8"]), ("trace_arc.csv", "ARC")],
+                      constraint, "θ1 + θ2 [rad]", "Fig. 7: tuned robust controller vs ARC",
                       out("fig7_constraint_comparison.png"), desired=0.0)
     if have("trace_i0.csv", "trace_i8.csv", "trace_arc.csv"):
-        runs = [("trace_i0.csv", "i = 0"), ("trace_i8.csv", "i = 8"), ("trace_arc.csv", "ARC")]
+        runs = [("trace_i0.csv", L["i0"]), ("trace_i8.csv", L["i8"]), ("trace_arc.csv", "ARC")]
         traces_figure(folder, runs, lambda tr: tr["tau1"], "τ1 [N·m]",
                       "Fig. 8: input torque τ1", out("fig8_tau1.png"))
         traces_figure(folder, runs, lambda tr: tr["tau2"], "τ2 [N·m]",

@@ -172,5 +172,44 @@ TOML
   check "plot_sweeps draws the step_size figure" test -s "$WORK/sws/step_size.png"
 fi
 
+# The program about itself, and typos.
+"$BIN" --version > "$WORK/version.txt"
+check "--version names the version" grep -q '^tunebench [0-9]' "$WORK/version.txt"
+check "--version names the commit and dependencies" grep -q 'git_commit' "$WORK/version.txt"
+check "--version names Ceres" grep -q '"ceres"' "$WORK/version.txt"
+"$BIN" simulat > /dev/null 2> "$WORK/err.txt"
+check "mistyped command: exit 2" test $? -eq 2
+check "mistyped command: nearest suggested" grep -q "did you mean 'simulate'" "$WORK/err.txt"
+
+# Any controller, any number of gains.
+"$BIN" simulate --controller arc --kp 10 > /dev/null 2> "$WORK/err.txt"
+check "--kp with arc: exit 2" test $? -eq 2
+check "--kp with arc: says --kp does not apply" grep -q -- "--kp/--kd set the robust controller" "$WORK/err.txt"
+"$BIN" simulate --controller arc --json > "$WORK/arc.json"
+check "simulate arc names its gains" grep -q '"gains":{"epsilon":0.1,"k1":1.0,"k2":0.1,"kappa":5.0}' "$WORK/arc.json"
+check "simulate arc: J as before the builder" grep -q '"J":0.06970222596056032' "$WORK/arc.json"
+"$BIN" tune --controller arc --tuner nlopt-ln_bobyqa --budget 5 --out "$WORK/arcrun" > /dev/null
+check "tune arc exits 0" test $? -eq 0
+check "tune arc: columns named kappa, k1, k2, epsilon" \
+  grep -q '^run_id,tuner,experiment,kappa,k1,k2,epsilon,' "$WORK/arcrun/experiments.csv"
+check "tune arc: budget respected" test "$(tail -n +2 "$WORK/arcrun/experiments.csv" | wc -l)" -eq 5
+"$BIN" tune --config "$(dirname "$0")/../experiments/configs/swinging_link_per_constraint.toml" \
+  --budget 9 --out "$WORK/swrun" > /dev/null
+check "tune 4 per-constraint gains" \
+  grep -q '^run_id,tuner,iteration,experiments,kp_1,kd_1,kp_2,kd_2,J' "$WORK/swrun/iterations.csv"
+"$BIN" tune --tuner spsa --budget 12 --out "$WORK/spsarun" > "$WORK/spsa.txt"
+check "tune: a budget-driven tuner does not stop at IFT's 8 iterations" grep -q "^spsa: budget after 12" "$WORK/spsa.txt"
+"$BIN" tune --tuner ift --max-iterations 2 --out "$WORK/iftrun" > "$WORK/ift.txt"
+check "tune --max-iterations" grep -q "^ift: iterations after 5 experiments" "$WORK/ift.txt"
+"$BIN" tune --controller arc --tuner ift --out "$WORK/iftarc" > /dev/null 2> "$WORK/err.txt"
+check "ift on arc: exit 2" test $? -eq 2
+check "ift on arc: says why" grep -q "tunes exactly the gains \[kp, kd\]" "$WORK/err.txt"
+check "ift on arc: nothing written" test ! -e "$WORK/iftarc"
+check "merged runs.csv: one column per axis key, gains by name" \
+  grep -q '^run_id,repetition,status,tuner,tuner.kind,reason,experiments,iterations,final_J,best_J,best_kp,best_kd$' "$WORK/sw1/runs.csv"
+if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
+  check "compare-controllers labels the user's gains as theirs" grep -q "| your gains, ρ = \[40.32, 1.2\]" "$WORK/cc/COMPARISON.md"
+fi
+
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

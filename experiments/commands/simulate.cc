@@ -76,6 +76,35 @@ std::string GainTable(const Controller& controller) {
   return out;
 }
 
+// The result as JSON (JSON has no +inf: J of a failed run is null).
+nlohmann::json ResultSummary(const Trace& trace, const Controller& controller,
+                             const GainVector& gains, const LambdaChoice& lambda, double wall_ms) {
+  const CostParts parts = ComputeCostParts(trace);
+  const double J = parts.Total(lambda.value);
+  nlohmann::json summary;
+  const bool ok = trace.status.ok();
+  summary["J"] = ok ? nlohmann::json(J) : nlohmann::json(nullptr);  // JSON has no +inf
+  summary["J_tracking"] = ok ? nlohmann::json(parts.tracking) : nlohmann::json(nullptr);
+  summary["J_effort"] = ok ? nlohmann::json(parts.effort) : nlohmann::json(nullptr);
+  summary["gains"] = nlohmann::json::object();
+  const auto names = controller.gain_names();
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    summary["gains"][names[i]] = gains[static_cast<Eigen::Index>(i)];
+  }
+  summary["lambda"] = lambda.value;
+  summary["lambda_calibrated"] = lambda.calibrated;
+  summary["controller"] = controller.name();
+  summary["N"] = trace.num_samples;
+  summary["T"] = trace.sample_time;
+  summary["diverged"] = !ok;
+  summary["outcome"] = ToString(trace.status.outcome);
+  summary["end_time"] = trace.status.time;
+  summary["message"] = trace.status.message;
+  summary["wall_ms"] = wall_ms;
+
+  return summary;
+}
+
 int RunSimulate(const SimulateFlags& flags) {
   const Config config = ApplyFlags(flags);
   if (flags.print_config) {
@@ -100,27 +129,8 @@ int RunSimulate(const SimulateFlags& flags) {
   const CostParts parts = ComputeCostParts(trace);
   const double J = parts.Total(lambda.value);
 
-  nlohmann::json summary;
   const bool ok = trace.status.ok();
-  summary["J"] = ok ? nlohmann::json(J) : nlohmann::json(nullptr);  // JSON has no +inf
-  summary["J_tracking"] = ok ? nlohmann::json(parts.tracking) : nlohmann::json(nullptr);
-  summary["J_effort"] = ok ? nlohmann::json(parts.effort) : nlohmann::json(nullptr);
-  summary["gains"] = nlohmann::json::object();
-  const auto names = controller->gain_names();
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    summary["gains"][names[i]] = input.gains[static_cast<Eigen::Index>(i)];
-  }
-  summary["lambda"] = lambda.value;
-  summary["lambda_calibrated"] = lambda.calibrated;
-  summary["controller"] = controller->name();
-  summary["N"] = trace.num_samples;
-  summary["T"] = trace.sample_time;
-  summary["diverged"] = !ok;
-  summary["outcome"] = ToString(trace.status.outcome);
-  summary["end_time"] = trace.status.time;
-  summary["message"] = trace.status.message;
-  summary["wall_ms"] = wall_ms;
-
+  nlohmann::json summary = ResultSummary(trace, *controller, input.gains, lambda, wall_ms);
   if (!flags.out.empty()) {
     const std::filesystem::path csv = flags.out;
     WriteFileAtomically(csv, [&](std::ostream& out) {

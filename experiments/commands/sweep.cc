@@ -37,10 +37,8 @@ void ResolveShard(const std::string& text, int* shard, int* num_shards) {
   }
 }
 
-}  // namespace
-
-void RegisterSweepCommands(CLI::App& app, int* exit_code) {
-  {  // tune
+void RegisterTuneCommand(CLI::App& app, int* exit_code) {
+  {
     auto config_path = std::make_shared<std::string>();
     auto out = std::make_shared<std::string>();
     auto tuner = std::make_shared<std::string>();
@@ -79,7 +77,10 @@ void RegisterSweepCommands(CLI::App& app, int* exit_code) {
       *exit_code = r.reason == "failure" ? kExitRunFailed : kExitOk;
     });
   }
-  {  // sweep
+}
+
+void RegisterSweepCommand(CLI::App& app, int* exit_code) {
+  {
     auto study_path = std::make_shared<std::string>();
     auto options = std::make_shared<SweepOptions>();
     auto shard = std::make_shared<std::string>();
@@ -120,7 +121,10 @@ void RegisterSweepCommands(CLI::App& app, int* exit_code) {
       *exit_code = kExitOk;
     });
   }
-  {  // merge
+}
+
+void RegisterMergeCommand(CLI::App& app, int* exit_code) {
+  {
     auto dirs = std::make_shared<std::vector<std::string>>();
     auto out = std::make_shared<std::string>();
     CLI::App* cmd = app.add_subcommand("merge", "Combine run folders (of one or many shards) into tidy CSVs.");
@@ -133,7 +137,10 @@ void RegisterSweepCommands(CLI::App& app, int* exit_code) {
       *exit_code = kExitOk;
     });
   }
-  {  // rerun
+}
+
+void RegisterRerunCommand(CLI::App& app, int* exit_code) {
+  {
     auto dir = std::make_shared<std::string>();
     CLI::App* cmd = app.add_subcommand("rerun", "Reproduce a run from its folder and compare the results bit for bit.");
     cmd->add_option("RUN_DIR", *dir, "a run folder (with config.toml)")->required()->check(CLI::ExistingDirectory);
@@ -144,6 +151,15 @@ void RegisterSweepCommands(CLI::App& app, int* exit_code) {
       *exit_code = same ? kExitOk : kExitRunFailed;
     });
   }
+}
+
+}  // namespace
+
+void RegisterSweepCommands(CLI::App& app, int* exit_code) {
+  RegisterTuneCommand(app, exit_code);
+  RegisterSweepCommand(app, exit_code);
+  RegisterMergeCommand(app, exit_code);
+  RegisterRerunCommand(app, exit_code);
 }
 
 }  // namespace tunebench

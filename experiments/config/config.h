@@ -151,9 +151,10 @@ void VisitTunerOptions(Visitor& v, const std::string& section, std::string_view 
   options.VisitFields(prefixed);
 }
 
-// One entry per key: dotted key, pointer to the field, and its documentation.
+// The keys, one visitor per section. Each entry: dotted key, pointer to the field, and its
+// documentation; tuners' options come from their own VisitFields.
 template <class Visitor>
-void VisitConfig(Visitor& v, Config& c) {
+void VisitScenario(Visitor& v, Config& c) {
   auto& s = c.scenario;
   v.Section("scenario", "The plant, the task and one experiment's period (SPEC §1, §2, §4).");
   v.Field("scenario.system", &s.system, "mechanical system: \"two_link\"");
@@ -183,7 +184,10 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("scenario.uncertainty.bounds", &s.uncertainty.bounds,
           "random: Δp_i uniform in [−bounds_i, bounds_i], drawn once from seed");
   v.Field("scenario.uncertainty.seed", &s.uncertainty.seed, "random: seed of the draw");
+}
 
+template <class Visitor>
+void VisitSimulation(Visitor& v, Config& c) {
   auto& sim = c.simulation;
   v.Section("simulation", "How an experiment is simulated (SPEC §4).");
   v.Field("simulation.sample_time", &sim.sample_time, "T [s]; N = floor(period / T)");
@@ -200,7 +204,10 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("noise.sigma_y", &c.noise.sigma_y, "σ1: standard deviation on β1 [rad]");
   v.Field("noise.sigma_ydot", &c.noise.sigma_ydot, "σ2: standard deviation on β2 [rad/s]");
   v.Field("noise.seed", &c.noise.seed, "seed of all noise streams");
+}
 
+template <class Visitor>
+void VisitController(Visitor& v, Config& c) {
   v.Section("controller", "The controller under test (docs/controller.md).");
   v.Field("controller.kind", &c.controller.kind,
           "\"robust\" (τ = μ1 + K w, gains kp, kd), \"nominal\" (τ = μ1) or \"arc\" (Chen's "
@@ -225,7 +232,10 @@ void VisitConfig(Visitor& v, Config& c) {
           "boundary layer ε > 0 (gain; ≤ 0.01 is unstable when sampled at T = 1e-3)");
   v.Field("controller.arc.box_factor", &arc.box_factor,
           "default tuning box of each gain: [value / f, value × f], f > 1");
+}
 
+template <class Visitor>
+void VisitCost(Visitor& v, Config& c) {
   v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (SPEC §5).");
   v.Field("cost.lambda", &c.cost.lambda,
           "a number >= 0, or \"calibrated\": the λ with J(calibration_gains) = "
@@ -233,7 +243,10 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("cost.calibration_target", &c.cost.calibration_target,
           "J at calibration_gains that the calibrated λ reproduces (the paper's 2.52)");
   v.Field("cost.calibration_gains", &c.cost.calibration_gains, "[kP, kD] of the calibration");
+}
 
+template <class Visitor>
+void VisitCompare(Visitor& v, Config& c) {
   auto& cmp = c.compare;
   v.Section("compare", "`tunebench compare`: tuners × repetitions × budget.");
   v.Field("compare.tuners", &cmp.tuners, "tuner names; [] = every registered tuner");
@@ -246,7 +259,10 @@ void VisitConfig(Visitor& v, Config& c) {
   v.Field("compare.targets", &cmp.targets, "normalised-gap targets of the fixed-target view");
   v.Field("compare.budgets", &cmp.budgets, "budgets of the fixed-budget view");
   v.Field("compare.grid_points", &cmp.grid_points, "ground-truth grid points per axis, >= 3");
+}
 
+template <class Visitor>
+void VisitTuner(Visitor& v, Config& c) {
   auto& t = c.tuner;
   v.Section("tuner", "The tuner and what it may spend (docs/ift.md).");
   v.Field("tuner.kind", &t.kind, "tuner name from the registry: `tunebench tuners` lists them");
@@ -281,6 +297,18 @@ void VisitConfig(Visitor& v, Config& c) {
                     "c_k = c/(k+1)^gamma.", t.spsa);
   VisitTunerOptions(v, "tuner.random", "Log-uniform random search in the box: the floor.", t.random);
 }
+
+// Every key once: the reader, the writer, the canonical form and the documentation all walk it.
+template <class Visitor>
+void VisitConfig(Visitor& v, Config& c) {
+  VisitScenario(v, c);
+  VisitSimulation(v, c);
+  VisitController(v, c);
+  VisitCost(v, c);
+  VisitCompare(v, c);
+  VisitTuner(v, c);
+}
+
 // Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown
 // keys, wrong types and invalid values throw ConfigError naming the key, value and expectation.
 Config ParseConfig(const std::string& toml_text, const std::string& source);

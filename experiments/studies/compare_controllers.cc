@@ -139,7 +139,7 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
     << "| controller | outcome | RMS err | peak err | RMS err late | peak err late | RMS τ1 | peak τ1 | RMS τ2 | peak τ2 | energy |\n"
     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : result.metrics) {
-    r << fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g}", m.label, m.outcome,
+    r << fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g}", m.legend, m.outcome,
                      m.rms_error, m.peak_error, m.rms_error_late, m.peak_error_late);
     for (std::size_t j = 0; j < m.rms_tau.size(); ++j) r << fmt::format(" | {:.4g} | {:.4g}", m.rms_tau[j], m.peak_tau[j]);
     r << fmt::format(" | {:.4g} |\n", m.energy);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "experiments/io/atomic_file.h"
@@ -25,9 +26,8 @@ std::string Join(const std::vector<std::string>& names, const std::string& prefi
 }
 
 std::string Values(const GainVector& v) {
-  std::string out;
-  for (Eigen::Index i = 0; i < v.size(); ++i) out += (i ? "," : "") + fmt::format("{}", v[i]);
-  return out;
+  std::vector<double> items(v.data(), v.data() + v.size());
+  return fmt::format("{}", fmt::join(items, ","));
 }
 
 // Rows of experiments.csv, kept in memory and written once at the end.
