@@ -1,4 +1,4 @@
-// Cost of one closed-loop experiment (SPEC §4) — the unit every tuner pays in.
+// Cost of one closed-loop experiment (docs/simulation.md) — the unit every tuner pays in.
 //
 //   BM_CanonicalExperiment    the library: PaperScenario(), RobustController, ρ = [40, 0.1],
 //                             default SimulationOptions (digital ZOH, RK4 one step per sample)
@@ -8,7 +8,7 @@
 //                             of the same numbers)
 //   BM_Dopri5Experiment       digital ZOH, dopri5 with error control (the accuracy reference)
 //   BM_ContinuousExperiment   the law evaluated inside the right-hand side, RK4
-//   BM_ArcExperiment          PaperScenario(), ArcController at the ARC.md default gains (its one
+//   BM_ArcExperiment          PaperScenario(), ArcController at the docs/arc.md default gains (its one
 //                             state α̂ forward-Euler-updated per sample), default SimulationOptions:
 //                             the baseline's cost next to BM_CanonicalExperiment's
 //
@@ -106,7 +106,7 @@ BENCHMARK(BM_ArcExperiment)->Unit(benchmark::kMillisecond);
 // ---------------------------------------------------------------------------------------------
 // The yardstick: the canonical experiment written out by hand for this one plant.
 //
-// Two-link manipulator (SPEC §1) with l1 = 1, l2 = 2, g = 9.8, true masses
+// Two-link manipulator (docs/model.md) with l1 = 1, l2 = 2, g = 9.8, true masses
 // m1 = 1 + 0.1 sin(t/2), m2 = 0.5 + 0.05 cos(t/2), nominal masses 1 and 0.5 in the controller;
 // constraint θ1 + θ2 = 0 (A = [1 1], c = b = 0); K = Aᵀ (A M̄⁻¹ Aᵀ)⁻¹, μ1 = K (b − A M̄⁻¹ Q̄),
 // w = kP (0 − β1) + kD (0 − β2), τ = μ1 + K w held over each sample; classic RK4, one step of

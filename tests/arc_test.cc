@@ -1,5 +1,5 @@
 // Chen-type adaptive robust controller (ARC), the paper's baseline (lib/control/arc_controller.h,
-// ../shared/ARC.md): behaviour on the paper scenario, the adaptive gain α̂, a Lyapunov check of
+// docs/arc.md): behaviour on the paper scenario, the adaptive gain α̂, a Lyapunov check of
 // the reconstruction's proof, continuous vs digital mode, the sampled boundary layer and
 // options validation.
 //
@@ -148,9 +148,9 @@ TEST(ArcTest, PaperScenarioHoldsBetaNearZeroAndNeverRemovesBeta1) {
   double rho_e = std::numeric_limits<double>::infinity();
   for (int k = 0; k < tr.num_recorded; ++k) rho_e = std::min(rho_e, RhoE(Dynamics(PaperScenario(), tr, k)));
   RecordProperty("rho_E", Sci(rho_e));
-  EXPECT_GT(rho_e, -0.17);  // ARC.md: ≈ −0.14 on this trajectory, −0.17 over the whole mass box
+  EXPECT_GT(rho_e, -0.17);  // docs/arc.md: ≈ −0.14 on this trajectory, −0.17 over the whole mass box
   EXPECT_LT(rho_e, -0.1);
-  // Measured 2.02e-3 (ARC.md: "around 1e-3") and 1.87e-3.
+  // Measured 2.02e-3 (docs/arc.md: "around 1e-3") and 1.87e-3.
   EXPECT_LE(beta_max, 4e-3);
   EXPECT_LE(y_dev, 0.01);
   // β1 is never removed: θ1 + θ2 ends where it started, not at 0.
@@ -364,7 +364,7 @@ TEST(ArcTest, UnstableDigitalBoundaryLayerIsReportedAsDiverged) {
   }
 }
 
-// 6b. Finding (a limitation of the sampled law with the ARC.md defaults, not a coding error):
+// 6b. Finding (a limitation of the sampled law with the docs/arc.md defaults, not a coding error):
 // with ε = 0.1 at T = 1e-3 the digital loop is stable on the paper scenario only because q̇(0) = 0
 // keeps α̂ and Π̂ small. After the β(0) = 0.8 transient (q̇(0) = [0.5, 0.3]), the free joint swings
 // with ‖q̇‖ up to ≈ 6 rad/s (Π̂ ≈ 50) and α̂ grows, T g exceeds 2 inside the layer, β chatters, the

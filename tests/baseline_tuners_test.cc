@@ -1,4 +1,4 @@
-// The baseline tuners of SPEC §7 (NLopt, SPSA, random search) on a known smooth function.
+// The baseline tuners of docs/tuners.md (NLopt, SPSA, random search) on a known smooth function.
 //
 // A test-only ExperimentRunner stands in for the closed loop: a one-sample trace with
 // y(0) = √(2 f_track(ρ)) and w(0) = √(2 f_effort), so that ComputeCost's

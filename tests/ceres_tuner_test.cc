@@ -1,4 +1,4 @@
-// Tests of CeresTuner (SPEC §7): Levenberg–Marquardt and Dogleg on a known smooth least-squares
+// Tests of CeresTuner (docs/tuners.md): Levenberg–Marquardt and Dogleg on a known smooth least-squares
 // problem standing in for experiments, experiment counting (1 + 2 / 1 + 4 per Jacobian),
 // budget, diverging runs, probes at the box edge, determinism; and (disabled, run by hand) the
 // gradient check on the paper's scenario that chose the default relative_step.

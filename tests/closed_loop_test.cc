@@ -1,4 +1,4 @@
-// Tests 4–6: the closed loop against closed forms (SPEC §3–4).
+// Tests 4–6: the closed loop against closed forms (docs/controller.md, docs/simulation.md).
 //
 // 4. On the nominal plant in continuous mode the constraint error obeys
 //    β̈1 + kD β̇1 + kP β1 = 0 exactly: compare y = β1 with the closed-form solution.
@@ -50,7 +50,7 @@ struct Damped {
 struct NominalCase {
   std::string name;
   std::function<Scenario()> scenario;
-  // β1(0) and β2(0) from the SPEC's formulas at q(0) = [0.15, −0.2], q̇(0) = 0.
+  // β1(0) and β2(0) from the formulas of docs/simulation.md at q(0) = [0.15, −0.2], q̇(0) = 0.
   std::vector<double> beta1_0, beta2_0;
 };
 void PrintTo(const NominalCase& c, std::ostream* os) { *os << c.name; }

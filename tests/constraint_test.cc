@@ -1,4 +1,4 @@
-// Test 2: the shipped constraints' A, c and b against central finite differences of f (SPEC §2).
+// Test 2: the shipped constraints' A, c and b against central finite differences of f (docs/model.md#servo-constraints).
 //
 //   A = ∂f/∂q,   c = −∂f/∂t,   b = ċ − Ȧ q̇   (total derivatives along a path q(t))
 //

@@ -1,4 +1,4 @@
-// Test 1: the nominal-model identities of the Udwadia–Kalaba / robust controller (SPEC §3).
+// Test 1: the nominal-model identities of the Udwadia–Kalaba / robust controller (docs/controller.md).
 //
 // With the nominal dynamics, q̈ = M̄⁻¹(Q̄ + B τ) and τ = μ1 + K w must give A q̈ − b = w, and
 // A M̄⁻¹ B K = I. K is also checked against its definition B⁺ M̄^{1/2} (A M̄^{-1/2})⁺, computed

@@ -1,4 +1,4 @@
-// Test 10: the tuning criterion (SPEC §5) against a direct loop over the trace.
+// Test 10: the tuning criterion (docs/cost.md) against a direct loop over the trace.
 //
 //   J(ρ) = 1/(2N) Σ_k ( ‖ỹ_k‖² + λ ‖w_k‖² ),  ỹ = y (y_d = 0);   e = [ỹ_k/√N …, √λ w_k/√N …]
 #include <cmath>

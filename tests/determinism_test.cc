@@ -1,4 +1,4 @@
-// Test 7: determinism and measurement noise (SPEC §4).
+// Test 7: determinism and measurement noise (docs/simulation.md).
 //
 // Same inputs → bit-identical traces: repeated runs, separate Experiment objects, reused trace
 // buffers and concurrent runs on two threads. With noise, the trace depends only on

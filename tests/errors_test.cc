@@ -1,4 +1,4 @@
-// Tests 8–9: model errors and divergence (SPEC §3–4).
+// Tests 8–9: model errors and divergence (docs/controller.md, docs/simulation.md).
 //
 // 8. A rank-deficient A, or a B violating Assumption 2, is an error: Scenario::IsValid is false
 //    and the Experiment constructor throws, naming the cause; a rank loss that only happens
@@ -275,7 +275,7 @@ TEST(DivergenceTest, HugeGainWithCoarseSamplingDivergesAndCostsInfinity) {
 }
 
 
-// The velocity bound is a divergence criterion of its own (SPEC §4: |q̇| > bound stops the run),
+// The velocity bound is a divergence criterion of its own (docs/simulation.md: |q̇| > bound stops the run),
 // not only non-finite states: with a bound of 0.5 rad/s the canonical swing trips it.
 TEST(DivergenceTest, VelocityAboveBoundEndsTheRun) {
   const Scenario s = PaperScenario();

@@ -1,4 +1,4 @@
-// IFT under measurement noise (SPEC §4 noise, §6 experiments 1–3): what the 3-experiment
+// IFT under measurement noise (docs/simulation.md#measurement-noise, docs/ift.md#experiments-of-one-iteration): what the 3-experiment
 // estimate is unbiased for, and the bias of the 2-experiment shortcut (e3 = e1).
 //
 // Noise enters the loop (the controller acts on the measured y, ẏ; experiment 2 injects
@@ -237,7 +237,7 @@ TEST(IftGradient, NoiseShiftVsGradientOfExpectedCost) {
   EXPECT_LT(d_truth.norm(), 0.01 * gnorm);
 
   // (c) The 3-experiment estimate is NOT unbiased for ∇E[J] here, contrary to the linear-loop
-  // argument of SPEC §6: Δ_IFT3 − Δ_truth = [0.111 ± 0.010, −0.550 ± 0.067] at s = 1 (8–11 SE)
+  // argument of docs/ift.md: Δ_IFT3 − Δ_truth = [0.111 ± 0.010, −0.550 ± 0.067] at s = 1 (8–11 SE)
   // and [0.003 ± 0.002, 0.320 ± 0.007] at s = 0.1 (49 SE in kD). Noise changes IFT's
   // linearisation error on this nonlinear, uncertain loop (it perturbs both trajectories, and at
   // s = 1 experiment 2 is driven by −y¹'s noise differentiated by ṙ = Δr/T). Only a bound is

@@ -1,4 +1,4 @@
-// Tests of the tuner layer: the IFT gradient estimate (SPEC §6), IftTuner, and the counted
+// Tests of the tuner layer: the IFT gradient estimate (docs/ift.md), IftTuner, and the counted
 // Problem (budget, best-so-far, observers, callbacks).
 #include <cmath>
 #include <iostream>

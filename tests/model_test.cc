@@ -1,4 +1,4 @@
-// Test 3: the two-link manipulator (SPEC §1) against an independent model written from the
+// Test 3: the two-link manipulator (docs/model.md) against an independent model written from the
 // geometry (tests/test_util.h: ReferenceTwoLink), and energy conservation of the free arm.
 #include <cmath>
 #include <memory>

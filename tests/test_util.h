@@ -34,7 +34,7 @@ inline constexpr std::uint64_t kTestSeed = 0x7E57'5EEDULL;
 // ---------------------------------------------------------------------------------------------
 // Scenarios.
 
-// The paper's scenario with true = nominal parameters (SPEC §3: Theorem 1 tests use the
+// The paper's scenario with true = nominal parameters (docs/controller.md: Theorem 1 tests use the
 // nominal plant).
 inline Scenario NominalPaperScenario() {
   Scenario s = PaperScenario();
@@ -214,7 +214,7 @@ class SingleInputTwoLink final : public MechanicalSystem {
 };
 
 // ---------------------------------------------------------------------------------------------
-// An independent model of the two-link manipulator, written from the geometry (SPEC §1: point
+// An independent model of the two-link manipulator, written from the geometry (docs/model.md: point
 // masses at the link tips, angles from the horizontal), not from the lib's formulas.
 //
 //   p1 = l1 [cos θ1, sin θ1],   p2 = p1 + l2 [cos(θ1+θ2), sin(θ1+θ2)]

@@ -1,4 +1,4 @@
-// The recorded signals of a trace are consistent with SPEC §3–4 sample by sample:
+// The recorded signals of a trace are consistent with docs/controller.md, docs/simulation.md sample by sample:
 //   t_k = k T,  y = β1(t_k, q_k),  ẏ = β2(t_k, q_k, q̇_k)       (noise-free)
 //   ṙ_k = (r_k − r_{k−1}) / T with r_{−1} = r_0,  w = kP (r − y) + kD (ṙ − ẏ)
 //   μ1 = K (b − A M̄⁻¹ Q̄),  μ2 = K w,  τ = μ1 + μ2  at the recorded state.

@@ -164,7 +164,7 @@ TEST(SimulationOptionsTest, DefaultsAndNoiseInDigitalModeAreValid) {
   o.noise.sigma_ydot = 1e-3;
   EXPECT_TRUE(o.IsValid(&error)) << error;
   EXPECT_TRUE(testing::ContinuousDopri5().IsValid(&error)) << error;
-  // SPEC §4 defaults.
+  // docs/simulation.md defaults.
   EXPECT_EQ(SimulationOptions{}.sample_time, 1e-3);
   EXPECT_EQ(SimulationOptions{}.mode, ControlMode::kDigital);
   EXPECT_EQ(SimulationOptions{}.integrator, IntegratorKind::kRk4);
@@ -173,7 +173,7 @@ TEST(SimulationOptionsTest, DefaultsAndNoiseInDigitalModeAreValid) {
 }
 
 TEST(SimulationOptionsTest, NumSamplesIsFloorOfPeriodOverSampleTime) {
-  EXPECT_EQ(NumSamples(4 * std::numbers::pi, 1e-3), 12566);  // SPEC §4
+  EXPECT_EQ(NumSamples(4 * std::numbers::pi, 1e-3), 12566);  // docs/simulation.md
   EXPECT_EQ(NumSamples(1.0, 0.1), 10);                       // 1/0.1 = 9.999…
   EXPECT_EQ(NumSamples(1.0, 0.3), 3);
   EXPECT_EQ(NumSamples(0.5, 1.0), 0);

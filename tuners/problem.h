@@ -20,7 +20,7 @@
 
 namespace tunebench {
 
-// The box the gains live in (SPEC §6: kP ∈ [1, 1000], kD ∈ [0.01, 100] by default), with the
+// The box the gains live in (docs/ift.md: kP ∈ [1, 1000], kD ∈ [0.01, 100] by default), with the
 // gains' names and scales. Tuners that search "log gains" search log ρ_i for the gains of log
 // scale and ρ_i itself for the others, through ToSearch/FromSearch.
 struct GainBox {
@@ -90,7 +90,7 @@ class Problem {
   // report a failed run: J is then +∞).
   bool Run(const GainVector& rho, Trace* trace, const Eigen::MatrixXd* reference = nullptr);
 
-  // J and residuals of a trace (SPEC §5) with this problem's λ.
+  // J and residuals of a trace (docs/cost.md) with this problem's λ.
   double Cost(const Trace& trace) const { return ComputeCost(trace, lambda_); }
   CostParts Parts(const Trace& trace) const { return ComputeCostParts(trace); }
   void Residuals(const Trace& trace, Eigen::VectorXd* e) const {

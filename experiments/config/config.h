@@ -156,7 +156,7 @@ void VisitTunerOptions(Visitor& v, const std::string& section, std::string_view 
 template <class Visitor>
 void VisitScenario(Visitor& v, Config& c) {
   auto& s = c.scenario;
-  v.Section("scenario", "The plant, the task and one experiment's period (SPEC §1, §2, §4).");
+  v.Section("scenario", "The plant, the task and one experiment's period (docs/model.md, docs/model.md#servo-constraints, docs/simulation.md).");
   v.Field("scenario.system", &s.system, "mechanical system: \"two_link\"");
   v.Field("scenario.constraint", &s.constraint,
           "servo constraint: \"link2_horizontal\" (θ1 + θ2 = 0) or \"swinging_link\" (h = 2)");
@@ -172,7 +172,7 @@ void VisitScenario(Visitor& v, Config& c) {
   v.Section("scenario.swinging_link", "θ1 − amplitude·sin(frequency·t) = 0 and θ1 + θ2 = 0.");
   v.Field("scenario.swinging_link.amplitude", &s.swinging_link.amplitude, "[rad]");
   v.Field("scenario.swinging_link.frequency", &s.swinging_link.frequency, "[rad/s]");
-  v.Section("scenario.uncertainty", "True parameters p(t) against the nominal p̄ (SPEC §1).");
+  v.Section("scenario.uncertainty", "True parameters p(t) against the nominal p̄ (docs/model.md).");
   v.Field("scenario.uncertainty.kind", &s.uncertainty.kind,
           "\"paper\" (Δm1 = 0.1 sin(t/2), Δm2 = 0.05 cos(t/2)), \"none\", \"sinusoid\", "
           "\"constant\" or \"random\"");
@@ -189,7 +189,7 @@ void VisitScenario(Visitor& v, Config& c) {
 template <class Visitor>
 void VisitSimulation(Visitor& v, Config& c) {
   auto& sim = c.simulation;
-  v.Section("simulation", "How an experiment is simulated (SPEC §4).");
+  v.Section("simulation", "How an experiment is simulated (docs/simulation.md).");
   v.Field("simulation.sample_time", &sim.sample_time, "T [s]; N = floor(period / T)");
   v.Field("simulation.mode", &sim.mode,
           "\"digital\" (ZOH: τ_k held over [t_k, t_k+1)) or \"continuous\" (law inside the ODE)");
@@ -236,7 +236,7 @@ void VisitController(Visitor& v, Config& c) {
 
 template <class Visitor>
 void VisitCost(Visitor& v, Config& c) {
-  v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (SPEC §5).");
+  v.Section("cost", "J = 1/(2N) Σ (‖ỹ_k‖² + λ‖w_k‖²) (docs/cost.md).");
   v.Field("cost.lambda", &c.cost.lambda,
           "a number >= 0, or \"calibrated\": the λ with J(calibration_gains) = "
           "calibration_target (J is affine in λ)");

@@ -1,9 +1,9 @@
-// Chen's adaptive robust controller (ARC), the paper's baseline (SPEC §8, ../shared/ARC.md).
+// Chen's adaptive robust controller (ARC), the paper's baseline (docs/arc.md).
 //
 // RECONSTRUCTION. The paper compares with "the ARC method in Reference 17" (Chen and Zhang,
 // J. Franklin Inst. 347 (2010) 69–86), whose full text was not available. This is the Chen-type
 // ARC in its standard structure, with a Lyapunov argument that closes for exactly this form
-// (ARC.md); a user with the original can change the constants in Options. It is checked in
+// (docs/arc.md); a user with the original can change the constants in Options. It is checked in
 // tests/arc_test.cc: the Lyapunov function decreases outside the proof's bound, β stays in a small
 // band, α̂ stays positive and bounded, and continuous and digital modes agree in character.
 //

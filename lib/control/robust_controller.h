@@ -1,4 +1,4 @@
-// The paper's robust constraint-following controller (SPEC §3, paper eqs. 15–17):
+// The paper's robust constraint-following controller (docs/controller.md, paper eqs. 15–17):
 //
 //   τ = μ1 + μ2,   μ1 = K (b − A M̄⁻¹ Q̄),   μ2 = K w,   w = kP (r − β1) + kD (ṙ − β2)
 //
@@ -26,7 +26,7 @@ class RobustController final : public Controller {
     Layout layout = Layout::kShared;
     int num_constraints = 1;                    // h (used by kPerConstraint)
     double kp = 40.0, kd = 0.1;                 // configured values (every constraint's)
-    double kp_lower = 1.0, kp_upper = 1000.0;   // default box (SPEC §6)
+    double kp_lower = 1.0, kp_upper = 1000.0;   // default box (docs/ift.md)
     double kd_lower = 0.01, kd_upper = 100.0;
     double kp_start_lower = 20.0, kp_start_upper = 80.0;  // random starts around the paper's ρ0
     double kd_start_lower = 0.05, kd_start_upper = 0.2;

@@ -1,6 +1,6 @@
 // The Udwadia–Kalaba nominal force and the gain that maps a constraint-space command to torques.
 //
-//   K  = B⁺ M̄^{1/2} (A M̄^{-1/2})⁺ = B⁺ Aᵀ (A M̄⁻¹ Aᵀ)⁻¹        (m × h; SPEC §3, misprint 2 fixed)
+//   K  = B⁺ M̄^{1/2} (A M̄^{-1/2})⁺ = B⁺ Aᵀ (A M̄⁻¹ Aᵀ)⁻¹        (m × h; docs/controller.md, misprint 2 fixed)
 //   μ1 = K (b − A M̄⁻¹ Q̄)                                       (paper eq. 16, corrected)
 //
 // The identity M̄^{1/2}(A M̄^{-1/2})⁺ = Aᵀ(A M̄⁻¹Aᵀ)⁺ avoids a matrix square root: one Cholesky

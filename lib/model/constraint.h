@@ -1,4 +1,4 @@
-// Holonomic servo constraints f(q, t) = 0 (SPEC §2, paper eqs. 2–9).
+// Holonomic servo constraints f(q, t) = 0 (docs/model.md#servo-constraints, paper eqs. 2–9).
 //
 //   A(q,t) q̇ = c(q,t),      A = ∂f/∂q,  c = −∂f/∂t          (first order; misprint 1 fixed)
 //   A(q,t) q̈ = b(q,q̇,t),    b = ċ − Ȧ q̇                     (second order)

@@ -1,4 +1,4 @@
-// A mechanical system  M(q, t) q̈ = Q(q, q̇, t) + B τ   (SPEC §1, paper eq. 1).
+// A mechanical system  M(q, t) q̈ = Q(q, q̇, t) + B τ   (docs/model.md, paper eq. 1).
 //
 // A system is a const description. Its physical parameters p (masses, ...) are an argument, so
 // the same object gives the *true* dynamics (p from an UncertaintyModel, what the simulation

@@ -1,4 +1,4 @@
-// The two constraints SPEC §2 ships for the two-link manipulator.
+// The two constraints docs/model.md#servo-constraints ships for the two-link manipulator.
 #pragma once
 
 #include "lib/model/constraint.h"

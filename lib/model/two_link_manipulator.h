@@ -1,4 +1,4 @@
-// The paper's two-link rotational manipulator (Fig. 3, Table 1; SPEC §1).
+// The paper's two-link rotational manipulator (Fig. 3, Table 1; docs/model.md).
 //
 // Point masses at the link tips, angles measured from the horizontal, q = [θ1, θ2] [rad],
 // τ = [τ1, τ2] [N·m], B = I₂, parameters p = [m1, m2] [kg].

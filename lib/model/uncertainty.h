@@ -1,4 +1,4 @@
-// Uncertainty models: how the true physical parameters differ from the nominal ones (SPEC §1).
+// Uncertainty models: how the true physical parameters differ from the nominal ones (docs/model.md).
 //
 // A model maps (t, nominal p̄) to the true p(t) that the simulation integrates. Controllers
 // never see it. Parameters enter M and Q as they stand (no ṁ terms, as in the paper).

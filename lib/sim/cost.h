@@ -1,4 +1,4 @@
-// The tuning criterion (SPEC §5, paper eq. 29) computed from a trace:
+// The tuning criterion (docs/cost.md, paper eq. 29) computed from a trace:
 //
 //   J(ρ) = 1/(2N) Σ_{k=0}^{N−1} ( ‖ỹ_k‖² + λ ‖w_k‖² ),   ỹ_k = y_k − y_d,k,  y_d = 0
 //

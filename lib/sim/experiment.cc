@@ -430,7 +430,7 @@ void Experiment::RunWithStateSize(const ExperimentInput& input, Trace* trace) co
         } else {
           stepped = Dopri5Interval(dopri5, rhs, x, t, t_next, &dopri5_dt, &error);
         }
-        // Controller state: forward Euler over T (ARC.md).
+        // Controller state: forward Euler over T (docs/arc.md).
         for (int i = 0; i < nz; ++i) x[2 * n + i] += T * out.state_derivative[i];
       } else {
         const ContinuousRhs rhs{&ctx};

@@ -1,4 +1,4 @@
-// The closed-loop experiment: one period of the task from a fixed initial state (SPEC §4).
+// The closed-loop experiment: one period of the task from a fixed initial state (docs/simulation.md).
 // This is the unit of cost of every tuner.
 //
 //   Experiment e(PaperScenario(), controller, SimulationOptions{});

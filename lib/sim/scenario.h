@@ -27,7 +27,7 @@ struct Scenario {
   bool IsValid(std::string* error) const;
 };
 
-// The paper's scenario (SPEC §4): two-link manipulator, θ1 + θ2 = 0, the paper's mass
+// The paper's scenario (docs/simulation.md): two-link manipulator, θ1 + θ2 = 0, the paper's mass
 // sinusoids, q(0) = [0.15, −0.2], q̇(0) = 0, Tp = 4π.
 Scenario PaperScenario();
 

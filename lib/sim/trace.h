@@ -1,4 +1,4 @@
-// The record of one experiment: every per-sample signal of SPEC §4, and how the run ended.
+// The record of one experiment: every per-sample signal of docs/simulation.md, and how the run ended.
 #pragma once
 
 #include <string>

@@ -77,7 +77,7 @@ bool CeresTuner::Options::IsValid(std::string* error) const {
 
 namespace {
 
-// The residuals e(x) of SPEC §5 as a Ceres cost function over the solver's coordinates x
+// The residuals e(x) of docs/cost.md as a Ceres cost function over the solver's coordinates x
 // (x = log ρ with log_gains, else x = ρ). Each residual vector is one counted experiment.
 class ExperimentResiduals final : public ceres::CostFunction {
  public:

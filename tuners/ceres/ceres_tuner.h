@@ -1,4 +1,4 @@
-// Ceres least squares on the residuals of SPEC §5 (SPEC §7):
+// Ceres least squares on the residuals of docs/cost.md (docs/tuners.md):
 //
 //   min_ρ J(ρ) = ½ ‖e(ρ)‖²,   e = [ỹ_0 … ỹ_{N−1}, √λ w_0 … √λ w_{N−1}] / √N   (2·N·h residuals)
 //

@@ -1,4 +1,4 @@
-// The IFT gradient estimate of SPEC §6 from the traces of one iteration's experiments.
+// The IFT gradient estimate of docs/ift.md from the traces of one iteration's experiments.
 //
 //   est ∂y/∂ρ_j = C⁻¹ ∂C/∂ρ_j (y² − y³) / s,    est ∂w/∂ρ_j = C⁻¹ ∂C/∂ρ_j (w² − w³) / s
 //   est ∇J = 1/N Σ_k (ỹ¹_k est ∂y_k + λ w¹_k est ∂w_k)                       (42)
@@ -17,7 +17,7 @@
 namespace tunebench {
 
 enum class IftGradientVariant {
-  kCorrected,  // SPEC §6: both rows C⁻¹ C'_j (y² − y³)/s, with r² = −s·y¹
+  kCorrected,  // docs/ift.md: both rows C⁻¹ C'_j (y² − y³)/s, with r² = −s·y¹
   kPaper,      // the printed (40)–(41), with r² = +s·y¹: kP row (y³ − y²), kD row −y² (ablation)
 };
 

@@ -1,4 +1,4 @@
-// Iterative feedback tuning with a Gauss–Newton step (SPEC §6, paper §4):
+// Iterative feedback tuning with a Gauss–Newton step (docs/ift.md, paper §4):
 //
 //   ρ_{i+1} = Π( ρ_i − γ_{i+1} R⁻¹ est ∇J ),   γ_k = a / k^p
 //
@@ -17,7 +17,7 @@ namespace tunebench {
 class IftTuner final : public Tuner {
  public:
   enum class ThirdExperiment {
-    kAuto,    // run it exactly when the Problem is noisy (SPEC §6)
+    kAuto,    // run it exactly when the Problem is noisy (docs/ift.md)
     kAlways,
     kNever,   // the 2-experiment shortcut, biased under noise (for ablation)
   };

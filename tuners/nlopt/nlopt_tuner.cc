@@ -56,7 +56,7 @@ std::mutex& StochasticMutex() {
 }
 
 // Before any finite J is seen there is nothing to scale a penalty by; 1e10 is far above any J of
-// SPEC §5 for gains in the default box.
+// docs/cost.md for gains in the default box.
 constexpr double kPenaltyBeforeFiniteJ = 1e10;
 constexpr double kPenaltyFactor = 10.0;
 

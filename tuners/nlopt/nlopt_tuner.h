@@ -1,4 +1,4 @@
-// Derivative-free NLopt optimisers on the gain box (SPEC §7): one experiment (r = 0) per
+// Derivative-free NLopt optimisers on the gain box (docs/tuners.md): one experiment (r = 0) per
 // objective evaluation, J(ρ) as the objective, bounds from the Problem's box.
 //
 // By default the search runs over x = log ρ within [log lower, log upper]: the gains span three
@@ -12,7 +12,7 @@
 //     and are reported as themselves (kBudget, kCallback, kFailure with the real message), not
 //     as NLopt's generic "forced stop".
 //
-// Budget-driven: TuneOptions::max_iterations is not read (SPEC §7 compares tuners at equal
+// Budget-driven: TuneOptions::max_iterations is not read (docs/tuners.md compares tuners at equal
 // budgets in experiments); opt.set_maxeval(TuneOptions::budget) caps NLopt as well as the
 // Problem. One IterationInfo per evaluation, iteration = evaluation count (1, 2, …; for local
 // algorithms evaluation 1 is ρ0).

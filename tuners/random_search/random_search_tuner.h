@@ -1,5 +1,5 @@
 // Random search: independent log-uniform samples in the gain box, one experiment each, until the
-// budget is spent. The floor every tuner must beat at the same budget (SPEC §7).
+// budget is spent. The floor every tuner must beat at the same budget (docs/tuners.md).
 //
 //   ρ_i = exp(log lower + (log upper − log lower) ⊙ u_i),   u_i ~ U[0, 1)ⁿ
 //

@@ -1,5 +1,5 @@
 // Simultaneous perturbation stochastic approximation (Spall 1998), the classic model-free
-// baseline (SPEC §7), in log-gain coordinates θ = log ρ:
+// baseline (docs/tuners.md), in log-gain coordinates θ = log ρ:
 //
 //   ĝ_k,i  = (J(θ⁺) − J(θ⁻)) / (θ⁺_i − θ⁻_i),   θ± = Π(θ_k ± c_k Δ_k),  Δ_k,i = ±1 (Bernoulli)
 //   θ_k+1  = Π(θ_k − clip(a_k ĝ_k)),             a_k = a/(k+1+A)^α,  c_k = c/(k+1)^γ
