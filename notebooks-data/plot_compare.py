@@ -57,25 +57,28 @@ def ecdf(folder):
 
 
 def heatmap(folder):
+    """J over a two-gain box; the first two columns of landscape.csv name the gains."""
     land = pd.read_csv(os.path.join(folder, "landscape.csv"))
-    kp = np.sort(land["kp"].unique())
-    kd = np.sort(land["kd"].unique())
-    J = land.pivot(index="kd", columns="kp", values="J").loc[kd, kp].to_numpy()
+    gx, gy = land.columns[0], land.columns[1]
+    x = np.sort(land[gx].unique())
+    y = np.sort(land[gy].unique())
+    J = land.pivot(index=gy, columns=gx, values="J").loc[y, x].to_numpy()
     fig, ax = plt.subplots(figsize=(7, 5.5))
-    mesh = ax.pcolormesh(kp, kd, np.log10(np.where(np.isfinite(J), J, np.nan)), shading="auto",
+    mesh = ax.pcolormesh(x, y, np.log10(np.where(np.isfinite(J), J, np.nan)), shading="auto",
                          cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="log10 J")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("k_P")
-    ax.set_ylabel("k_D")
+    ax.set_xlabel(gx)
+    ax.set_ylabel(gy)
     ax.set_title("J over the gain box")
     runs_csv = os.path.join(folder, "runs.csv")
     if os.path.exists(runs_csv):
         runs = pd.read_csv(runs_csv)
-        for tuner, g in runs.groupby("tuner", sort=False):
-            ax.scatter(g["best_kp"], g["best_kd"], s=12, label=f"{tuner} (best)")
-        ax.legend(fontsize=7, loc="upper left")
+        if {"best_" + gx, "best_" + gy} <= set(runs.columns):
+            for tuner, g in runs.groupby("tuner", sort=False):
+                ax.scatter(g["best_" + gx], g["best_" + gy], s=12, label=f"{tuner} (best)")
+            ax.legend(fontsize=7, loc="upper left")
     save(fig, os.path.join(folder, "landscape.png"))
 
 

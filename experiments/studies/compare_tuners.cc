@@ -252,13 +252,24 @@ double ExpectedRunningTime(const std::vector<int>& hit_at, int budget) {
 CompareResult RunCompareStudy(const Config& config, const CompareOptions& options) {
   const auto start_all = std::chrono::steady_clock::now();
   CompareResult result;
-  result.tuners = config.compare.tuners.empty() ? TunerRegistry::Global().names() : config.compare.tuners;
   result.repetitions = config.compare.repetitions;
   result.budget = config.compare.budget;
   result.threads = Threads(options.threads);
   const StudySetup setup = CompareSetup(config, options.noise, &result.noise_sigma);
-  for (const auto& name : result.tuners) {  // names and dimensions, before anything runs
-    TunerRegistry::Global().CreateFor(name, config, setup.gains.box);
+  if (config.compare.tuners.empty()) {  // every registered tuner that can tune this gain space
+    for (const std::string& name : TunerRegistry::Global().names()) {
+      std::string why;
+      if (TunerRegistry::Global().Create(name, config)->Accepts(setup.gains.box, &why)) {
+        result.tuners.push_back(name);
+      } else {
+        result.skipped.push_back(name + ": " + why);
+      }
+    }
+  } else {
+    result.tuners = config.compare.tuners;
+    for (const auto& name : result.tuners) {  // names and dimensions, before anything runs
+      TunerRegistry::Global().CreateFor(name, config, setup.gains.box);
+    }
   }
   result.gain_names = setup.gains.names;
   result.lambda = setup.lambda;
@@ -388,6 +399,9 @@ std::string Summary(const CompareResult& result, const Config& config, const Stu
      << fmt::format("Ground truth: J* = {:.10g} ({}). Starts ρ0 drawn in {} (the same for every "
                     "tuner). Gap = (J − J*)/(J(ρ0) − J*) of the best J seen.\n\n",
                     result.J_star, result.truth_how, fmt::join(start_box, ", "))
+     << (result.skipped.empty() ? std::string()
+                                : fmt::format("Not run (they cannot tune these gains): {}.\n\n",
+                                              fmt::join(result.skipped, "; ")))
      << SummaryTables(result, config)
      << fmt::format("\nWhole study: {:.1f} s on {} threads.\n\nFiles: `runs.csv`, `curves.csv` "
                     "(best-so-far J after every experiment, long format), `fixed_budget.csv`, "

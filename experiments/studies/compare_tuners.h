@@ -50,6 +50,7 @@ struct TunerStatistics {
 
 struct CompareResult {
   std::vector<std::string> tuners;
+  std::vector<std::string> skipped;  // registered tuners that cannot tune this gain space, why
   std::vector<std::string> gain_names;
   int repetitions = 0, budget = 0, threads = 0;
   LambdaChoice lambda;
