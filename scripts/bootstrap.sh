@@ -12,6 +12,7 @@ PACKAGES=(
   libbenchmark-dev libgtest-dev libgmock-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libtbb-dev
   python3 python3-matplotlib python3-pandas
+  libpagmo-dev
 )
 
 missing=()
