@@ -14,7 +14,11 @@ add_library(tunebench_experiments
   commands/tuners.cc
   commands/program.cc
   studies/compare_controllers.cc
+  studies/coco.cc
+  studies/compare_report.cc
   studies/compare_tuners.cc
+  suite/problems.cc
+  suite/truth.cc
   studies/landscape.cc
   studies/reproduce.cc
   sweep/sweep.cc

@@ -57,13 +57,14 @@ check "diverged J is null, not NaN" grep -q '"J":null' "$WORK/div.json"
 printf '[compare]\ngrid_points = 5\n' > "$WORK/cmp.toml"
 for n in 1 2; do
   "$BIN" compare --config "$WORK/cmp.toml" --tuners random,nlopt-ln_bobyqa,ift --repetitions 2 \
-    --budget 12 --threads $n --no-figures --out "$WORK/cmp$n" > /dev/null 2>&1
+    --budget 12 --threads $n --no-figures --out "$WORK/cmp$n" --truth-dir "$WORK/truth" > /dev/null 2>&1
   check "compare on $n threads exits 0" test $? -eq 0
 done
 for f in curves.csv fixed_budget.csv fixed_target.csv ecdf.csv; do
   check "compare $f identical on 1 and 2 threads" cmp -s "$WORK/cmp1/$f" "$WORK/cmp2/$f"
 done
-check "compare summary written" grep -q "Fixed target" "$WORK/cmp1/SUMMARY.md"
+check "compare summary written" grep -q "## Ranking" "$WORK/cmp1/SUMMARY.md"
+check "compare: the ground truth was cached once" test "$(ls "$WORK/truth" | wc -l)" -eq 1
 "$BIN" compare --tuners nosuch --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown tuner: exit 2" test $? -eq 2
 check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"
@@ -142,7 +143,8 @@ if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
   /usr/bin/python3 "$(dirname "$0")/../notebooks-data/plot_compare.py" "$WORK/cmp1"
   check "plot_compare draws convergence" test -s "$WORK/cmp1/convergence.png"
   check "plot_compare draws ecdf" test -s "$WORK/cmp1/ecdf.png"
-  check "plot_compare draws the landscape" test -s "$WORK/cmp1/landscape.png"
+  "$BIN" landscape --points 4 --out "$WORK/land" > /dev/null
+  check "landscape draws its heat map" test -s "$WORK/land/landscape.png"
 else
   echo "cli: matplotlib not installed: figure checks skipped"
 fi

@@ -20,6 +20,8 @@ void RegisterCompareControllersCommand(CLI::App& app, int* exit_code);
 void RegisterTunersCommand(CLI::App& app, int* exit_code);
 void RegisterCompareCommand(CLI::App& app, int* exit_code);
 void RegisterLandscapeCommand(CLI::App& app, int* exit_code);
+void RegisterProblemsCommand(CLI::App& app, int* exit_code);
+void RegisterTruthCommand(CLI::App& app, int* exit_code);
 void RegisterGradientCommand(CLI::App& app, int* exit_code);
 // tune, sweep, merge, rerun
 void RegisterSweepCommands(CLI::App& app, int* exit_code);

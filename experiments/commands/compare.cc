@@ -15,6 +15,8 @@
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/setup/setup.h"
 #include "experiments/studies/landscape.h"
+#include "experiments/suite/problems.h"
+#include "experiments/suite/truth.h"
 
 namespace tunebench {
 
@@ -22,32 +24,93 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   auto options = std::make_shared<CompareOptions>();
   auto config_path = std::make_shared<std::string>();
   auto tuners = std::make_shared<std::vector<std::string>>();
+  auto instances = std::make_shared<std::string>();
   auto repetitions = std::make_shared<int>(0);
   auto budget = std::make_shared<int>(0);
   CLI::App* cmd = app.add_subcommand(
-      "compare", "Compare tuners on the same experiment budget: fixed-budget and fixed-target "
-                 "views, ERT with bootstrap intervals, ECDFs, convergence curves.");
-  cmd->add_option("--config", *config_path, "TOML config ([compare], [tuner.*], scenario, ...)")
+      "compare", "Benchmark tuners on a suite of tuning problems (or the config's one problem), "
+                 "graded on noise-free values the way COCO does: ERT, runtime ECDFs over 41 "
+                 "targets, fixed-budget views, ranking, what tuning costs the plant.");
+  cmd->add_option("--config", *config_path, "TOML config ([compare], [tuner.*]; without --suite "
+                                            "or --problems also the problem itself)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--tuners", *tuners, "tuner names (overrides compare.tuners; default: all)")
+  cmd->add_option("--suite", options->suite, "a named suite: default | quick | paper (`tunebench problems`)");
+  cmd->add_option("--problems", options->problems, "named problems (`tunebench problems`)")->delimiter(',');
+  cmd->add_option("--instances", *instances, "instances of each problem, e.g. 1-5 or 1,3 (default: the suite's, or 1)");
+  cmd->add_option("--tuners", *tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
       ->delimiter(',');
   cmd->add_option("--repetitions", *repetitions, "overrides compare.repetitions")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--budget", *budget, "overrides compare.budget")->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--budget", *budget, "overrides compare.budget (experiments per run)")
+      ->check(CLI::Range(1, 10000000));
   cmd->add_flag("--noise", options->noise,
-                "measurement noise of compare.noise_fraction × RMS(y); IFT then runs 3 "
-                "experiments per iteration");
+                "without --suite/--problems: measurement noise of compare.noise_fraction × RMS(y)");
   cmd->add_option("--threads", options->threads, "worker threads (0: all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 1024));
   cmd->add_option("--out", options->out_dir, "output folder")->capture_default_str();
+  cmd->add_option("--truth-dir", options->truth_dir, "ground-truth cache folder")->capture_default_str();
+  cmd->add_flag("--refresh-truth", options->refresh_truth, "recompute the ground truth");
   cmd->add_flag("!--no-figures", options->figures, "write the CSVs and summary only");
   cmd->callback([=] {
     Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
     if (!tuners->empty()) config.compare.tuners = *tuners;
     if (*repetitions > 0) config.compare.repetitions = *repetitions;
     if (*budget > 0) config.compare.budget = *budget;
+    if (!instances->empty()) options->instances = ParseInstances(*instances);
+    if (options->noise && (!options->suite.empty() || !options->problems.empty())) {
+      throw ConfigError("--noise applies to the config's own problem; a suite has its noisy problems "
+                        "(e.g. paper-noise-low)");
+    }
+    if (!options->instances.empty() && options->suite.empty() && options->problems.empty()) {
+      throw ConfigError("--instances needs --suite or --problems");
+    }
     Validate(config);
     *exit_code = RunCompare(config, *options);
+  });
+}
+
+void RegisterProblemsCommand(CLI::App& app, int* exit_code) {
+  CLI::App* cmd = app.add_subcommand("problems", "List the benchmark suite's problems and suites.");
+  cmd->callback([exit_code] {
+    for (const BenchmarkProblem& p : BenchmarkProblems()) {
+      std::cout << fmt::format("{:24s} dim {}  {}\n", p.name, p.dimension, p.description);
+    }
+    for (const std::string& name : SuiteNames()) {
+      const SuiteSelection s = FindSuite(name);
+      std::cout << fmt::format("suite {:8s} {} problems × instances [{}]\n", name, s.problems.size(),
+                               fmt::join(s.instances, ", "));
+    }
+    *exit_code = kExitOk;
+  });
+}
+
+void RegisterTruthCommand(CLI::App& app, int* exit_code) {
+  auto problem = std::make_shared<std::string>();
+  auto instance = std::make_shared<int>(1);
+  auto dir = std::make_shared<std::string>("notebooks-data/results/truth");
+  auto refresh = std::make_shared<bool>(false);
+  auto threads = std::make_shared<int>(0);
+  CLI::App* cmd = app.add_subcommand("truth", "Show (computing once, then from the cache) J* and ρ* "
+                                              "of a problem instance.");
+  cmd->add_option("--problem", *problem, "problem name (`tunebench problems`)")->required();
+  cmd->add_option("--instance", *instance, "instance >= 1")->check(CLI::Range(1, 1000))->capture_default_str();
+  cmd->add_option("--truth-dir", *dir, "cache folder")->capture_default_str();
+  cmd->add_flag("--refresh", *refresh, "recompute and rewrite the cached value");
+  cmd->add_option("--threads", *threads, "threads (0: all cores)")->check(CLI::Range(0, 1024));
+  cmd->callback([=] {
+    const BenchmarkProblem& p = FindProblem(*problem);
+    const Config config = InstanceConfig(p, *instance);
+    std::string note;
+    const GroundTruth t = CachedGroundTruth(config, *dir, *threads, *refresh, &note);
+    if (!note.empty()) std::cout << note << "\n";
+    std::vector<std::string> gains;
+    for (std::size_t i = 0; i < t.names.size(); ++i) {
+      gains.push_back(fmt::format("{} = {:.6g}", t.names[i], t.rho_star[static_cast<Eigen::Index>(i)]));
+    }
+    std::cout << fmt::format("{} instance {}: J* = {:.10g} at {} ({}; {} experiments{}); key {}\n",
+                             p.name, *instance, t.J_star, fmt::join(gains, ", "), t.procedure,
+                             t.experiments, t.from_cache ? ", from the cache" : "", t.key);
+    *exit_code = kExitOk;
   });
 }
 

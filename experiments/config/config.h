@@ -66,7 +66,7 @@ struct Config {
     double noise_fraction = 0.05;  // --noise: σ = this × RMS(y) at ρ0
     std::vector<double> targets = {1e-1, 1e-2, 1e-3};
     std::vector<double> budgets = {10, 30, 100, 300};
-    int grid_points = 60;
+    int grid_points = 40;
   } compare;
 
   struct Scenario {
@@ -117,6 +117,7 @@ struct Config {
       std::vector<double> P;  // h × h row-major; empty = identity
       double kappa = 5.0, k1 = 1.0, k2 = 0.1, alpha0 = 0.1, epsilon = 0.1;
       double box_factor = 10.0;
+      bool tune_P = false;
     } arc;
   } controller;
 
@@ -232,6 +233,8 @@ void VisitController(Visitor& v, Config& c) {
           "boundary layer ε > 0 (gain; ≤ 0.01 is unstable when sampled at T = 1e-3)");
   v.Field("controller.arc.box_factor", &arc.box_factor,
           "default tuning box of each gain: [value / f, value × f], f > 1");
+  v.Field("controller.arc.tune_P", &arc.tune_P,
+          "also tune P's diagonal: gains p_1 … p_h (P then diagonal, its diagonal the default)");
 }
 
 template <class Visitor>
@@ -258,7 +261,8 @@ void VisitCompare(Visitor& v, Config& c) {
           "with --noise: σ1 = σ2 = noise_fraction × RMS(y) at ρ0");
   v.Field("compare.targets", &cmp.targets, "normalised-gap targets of the fixed-target view");
   v.Field("compare.budgets", &cmp.budgets, "budgets of the fixed-budget view");
-  v.Field("compare.grid_points", &cmp.grid_points, "ground-truth grid points per axis, >= 3");
+  v.Field("compare.grid_points", &cmp.grid_points,
+          "ground-truth grid points per axis of a two-gain problem, >= 3 (n gains: multi-start)");
 }
 
 template <class Visitor>

@@ -75,6 +75,7 @@ std::shared_ptr<const Controller> BuildArcController(const Config& config, const
   o.alpha0 = c.alpha0;
   o.epsilon = c.epsilon;
   o.box_factor = c.box_factor;
+  o.tune_P = c.tune_P;
   if (!c.P.empty()) {
     o.P = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         c.P.data(), h, h);

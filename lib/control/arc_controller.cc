@@ -27,6 +27,10 @@ bool ArcController::Options::IsValid(int h, std::string* error) const {
     return false;
   }
   if (P.size() == 0) return true;
+  if (tune_P && !P.isDiagonal()) {
+    *error = "controller.arc.P is invalid: expected a diagonal matrix when controller.arc.tune_P";
+    return false;
+  }
   if (P.rows() != h || P.cols() != h) {
     *error = fmt::format("controller.arc.P is {} × {}: expected h × h = {} × {}", P.rows(),
                          P.cols(), h, h);
@@ -53,6 +57,7 @@ ArcController::ArcController(std::shared_ptr<const MechanicalSystem> system, int
                                             num_constraints, kMaxConstraints));
   }
   if (!options_.IsValid(num_constraints, &error)) throw std::invalid_argument(error);
+  h_ = num_constraints;
   const MechanicalSystem& sys = uk_.system();
   constant_actuation_ = sys.actuation_is_constant();
   if (constant_actuation_) {
@@ -73,10 +78,19 @@ std::vector<GainSpec> ArcController::gain_specs() const {
   auto spec = [f](const char* name, const char* unit, const char* what, double value) {
     return GainSpec{name, unit, what, value, value / f, value * f, value / 2, value * 2, true};
   };
-  return {spec("kappa", "1/s", "κ: gain of the linear feedback p2 = −κ M̄ v", options_.kappa),
-          spec("k1", "", "k1: adaptation gain of α̂", options_.k1),
-          spec("k2", "1/s", "k2: leakage of α̂", options_.k2),
-          spec("epsilon", "", "ε: boundary layer of p3", options_.epsilon)};
+  std::vector<GainSpec> specs = {
+      spec("kappa", "1/s", "κ: gain of the linear feedback p2 = −κ M̄ v", options_.kappa),
+      spec("k1", "", "k1: adaptation gain of α̂", options_.k1),
+      spec("k2", "1/s", "k2: leakage of α̂", options_.k2),
+      spec("epsilon", "", "ε: boundary layer of p3", options_.epsilon)};
+  if (options_.tune_P) {
+    for (int i = 0; i < h_; ++i) {
+      const std::string name = fmt::format("p_{}", i + 1);
+      specs.push_back(GainSpec{name, "", fmt::format("P's diagonal entry {} (v = Aᵀ P β)", i + 1),
+                               P_(i, i), P_(i, i) / f, P_(i, i) * f, P_(i, i) / 2, P_(i, i) * 2, true});
+    }
+  }
+  return specs;
 }
 
 ControllerStateVector ArcController::InitialState() const {
@@ -93,7 +107,14 @@ bool ArcController::Compute(const ControllerInput& in, ControllerOutput* out,
   const double alpha = in.state[0];
 
   // v = Aᵀ P β with the measured first-order error β = ydot.
-  const PositionVector v = in.constraint.A.transpose() * (P_ * in.ydot);
+  PositionVector v;
+  if (options_.tune_P) {  // P = diag(ρ_4 … ρ_{4+h−1})
+    ConstraintVector Pb = in.ydot;
+    for (int i = 0; i < h_; ++i) Pb[i] *= in.gains[4 + i];
+    v = in.constraint.A.transpose() * Pb;
+  } else {
+    v = in.constraint.A.transpose() * (P_ * in.ydot);
+  }
   const double qdot_norm = in.qdot.norm();
   const double pi_hat = (1.0 + qdot_norm) * (1.0 + qdot_norm);
   const double pi = alpha * pi_hat;

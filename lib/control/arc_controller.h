@@ -46,6 +46,9 @@ class ArcController final : public Controller {
     // Default tuning box: each gain in [value / box_factor, value × box_factor] (ε's lower end
     // reaches the sampled boundary layer's diverging region), starts within a factor 2.
     double box_factor = 10.0;
+    // Also tune P's diagonal: ρ = [κ, k1, k2, ε, p_1, …, p_h] with P = diag(p) (P, when given,
+    // must then be diagonal; its diagonal is the default).
+    bool tune_P = false;
     // Names the field, the value and the bound; `h` is the number of constraints.
     bool IsValid(int h, std::string* error) const;
   };
@@ -56,7 +59,7 @@ class ArcController final : public Controller {
 
   std::string name() const override { return "arc"; }
   std::vector<GainSpec> gain_specs() const override;
-  int num_gains() const override { return 4; }  // κ, k1, k2, ε
+  int num_gains() const override { return 4 + (options_.tune_P ? h_ : 0); }  // κ, k1, k2, ε[, p]
   int num_states() const override { return 1; }
   ControllerStateVector InitialState() const override;
   bool Compute(const ControllerInput& input, ControllerOutput* output,
@@ -66,6 +69,7 @@ class ArcController final : public Controller {
  private:
   UdwadiaKalaba uk_;
   Options options_;
+  int h_ = 1;
   BoundedMatrix<kMaxConstraints, kMaxConstraints> P_;
   // For a constant B (factored once): B, B⁺, and whether B = I (then B⁺ x = x).
   bool constant_actuation_ = false;
