@@ -65,6 +65,28 @@ for f in curves.csv fixed_budget.csv fixed_target.csv ecdf.csv; do
 done
 check "compare summary written" grep -q "## Ranking" "$WORK/cmp1/SUMMARY.md"
 check "compare: the ground truth was cached once" test "$(ls "$WORK/truth" | wc -l)" -eq 1
+# The benchmark suite: named problems and instances, the IOHprofiler export read back.
+"$BIN" problems > "$WORK/problems.txt"
+check "problems lists arc-swinging-6 with its dimension" grep -q "^arc-swinging-6 *dim 6" "$WORK/problems.txt"
+printf '[compare]\ngrid_points = 4\n' > "$WORK/suite.toml"
+"$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
+  --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/suite" \
+  --truth-dir "$WORK/truth" > /dev/null 2>&1
+check "suite compare exits 0" test $? -eq 0
+check "suite: runs.csv has 2 problems × 2 instances × 2 tuners × 2 repetitions" \
+  test "$(tail -n +2 "$WORK/suite/runs.csv" | wc -l)" -eq 16
+check "suite: the noisy problem shares the noise-free truth (2 instances → 2 files + 1)" \
+  test "$(ls "$WORK/truth" | wc -l)" -eq 3
+if /usr/bin/python3 -c 'import csv' 2>/dev/null; then
+  /usr/bin/python3 "$(dirname "$0")/ioh_check.py" "$WORK/suite" > "$WORK/ioh.txt"
+  check "IOHprofiler export agrees with curves.csv (independent parser)" test $? -eq 0
+fi
+"$BIN" compare --problems papr --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
+check "unknown problem: exit 2" test $? -eq 2
+check "unknown problem named with the known ones" grep -q "problem 'papr' is unknown: expected one of paper" "$WORK/err.txt"
+check "unknown problem: nothing written" test ! -e "$WORK/cmpbad"
+"$BIN" compare --problems arc --tuners ift --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
+check "tuner of the wrong dimension: exit 2, before anything" test $? -eq 2 -a ! -e "$WORK/cmpbad"
 "$BIN" compare --tuners nosuch --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown tuner: exit 2" test $? -eq 2
 check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"

@@ -34,7 +34,9 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--config", *config_path, "TOML config ([compare], [tuner.*]; without --suite "
                                             "or --problems also the problem itself)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--suite", options->suite, "a named suite: default | quick | paper (`tunebench problems`)");
+  cmd->add_option("--suite", options->suite,
+                  "a named suite: default | quick | paper (`tunebench problems`); it sets "
+                  "repetitions and budget unless --repetitions / --budget");
   cmd->add_option("--problems", options->problems, "named problems (`tunebench problems`)")->delimiter(',');
   cmd->add_option("--instances", *instances, "instances of each problem, e.g. 1-5 or 1,3 (default: the suite's, or 1)");
   cmd->add_option("--tuners", *tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
@@ -54,6 +56,11 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   cmd->callback([=] {
     Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
     if (!tuners->empty()) config.compare.tuners = *tuners;
+    if (!options->suite.empty()) {  // the suite's repetitions and budget, unless given
+      const SuiteSelection suite = FindSuite(options->suite);
+      config.compare.repetitions = suite.repetitions;
+      config.compare.budget = suite.budget;
+    }
     if (*repetitions > 0) config.compare.repetitions = *repetitions;
     if (*budget > 0) config.compare.budget = *budget;
     if (!instances->empty()) options->instances = ParseInstances(*instances);
@@ -77,8 +84,9 @@ void RegisterProblemsCommand(CLI::App& app, int* exit_code) {
     }
     for (const std::string& name : SuiteNames()) {
       const SuiteSelection s = FindSuite(name);
-      std::cout << fmt::format("suite {:8s} {} problems × instances [{}]\n", name, s.problems.size(),
-                               fmt::join(s.instances, ", "));
+      std::cout << fmt::format("suite {:8s} {} problems × instances [{}], {} repetitions, budget {}\n",
+                               name, s.problems.size(), fmt::join(s.instances, ", "), s.repetitions,
+                               s.budget);
     }
     *exit_code = kExitOk;
   });

@@ -156,14 +156,20 @@ SuiteSelection FindSuite(const std::string& name) {
   if (name == "default") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) s.problems.push_back(p.name);
     s.instances = {1, 2, 3};
+    s.repetitions = 3;
+    s.budget = 150;
   } else if (name == "quick") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) {
       if (p.noise_fraction == 0) s.problems.push_back(p.name);
     }
     s.instances = {1};
+    s.repetitions = 2;
+    s.budget = 50;
   } else if (name == "paper") {
     s.problems = {"paper", "paper-noise-low", "paper-noise-high"};
     s.instances = {1, 2, 3, 4, 5};
+    s.repetitions = 5;
+    s.budget = 200;
   } else {
     throw ConfigError(fmt::format("suite '{}' is unknown: expected one of {}", name,
                                   fmt::join(SuiteNames(), ", ")));

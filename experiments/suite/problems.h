@@ -45,6 +45,7 @@ double ProblemLambda(const BenchmarkProblem& problem);
 struct SuiteSelection {
   std::vector<std::string> problems;
   std::vector<int> instances;
+  int repetitions = 0, budget = 0;  // the suite's own (used unless --repetitions / --budget)
 };
 SuiteSelection FindSuite(const std::string& name);
 std::vector<std::string> SuiteNames();
