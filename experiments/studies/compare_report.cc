@@ -153,10 +153,21 @@ std::string Table(const CompareResult& result, const std::string& problem, const
   return r.str();
 }
 
+// Per problem, the gentlest tuner first: fewest diverged experiments, then the smallest peak torque.
 std::string CostTable(const CompareResult& result) {
   std::ostringstream r;
   r << "| problem | tuner | diverged experiments per run | worst peak abs(f) [rad] | worst peak abs(τ) [N·m] | time outside experiments |\n|---|---|---|---|---|---|\n";
-  for (const TunerStatistics& st : result.statistics) {
+  std::vector<const TunerStatistics*> rows;
+  for (const TunerStatistics& st : result.statistics) rows.push_back(&st);
+  std::stable_sort(rows.begin(), rows.end(), [&](const TunerStatistics* a, const TunerStatistics* b) {
+    const auto pa = std::find(result.problems.begin(), result.problems.end(), a->problem);
+    const auto pb = std::find(result.problems.begin(), result.problems.end(), b->problem);
+    if (pa != pb) return pa < pb;
+    if (a->mean_diverged != b->mean_diverged) return a->mean_diverged < b->mean_diverged;
+    return a->worst_peak_torque < b->worst_peak_torque;
+  });
+  for (const TunerStatistics* row : rows) {
+    const TunerStatistics& st = *row;
     r << fmt::format("| {} | {} | {:.2f} | {:.4g} | {:.4g} | {:.1f} % |\n", st.problem, st.tuner, st.mean_diverged,
                      st.worst_peak_error, st.worst_peak_torque,
                      st.wall_seconds > 0 ? 100 * (st.wall_seconds - st.experiment_seconds) / st.wall_seconds : 0.0);
@@ -180,7 +191,8 @@ std::string Summary(const CompareResult& result, const Config& config) {
         "experiments spent until the target or until the run stopped, over successes.\n\n";
   for (const std::string& n : result.notes) md << "- " << n << "\n";
   if (!result.skipped.empty()) md << "Not run: " << fmt::format("{}", fmt::join(result.skipped, "; ")) << ".\n\n";
-  md << "## Ranking\n\nBy the area under the runtime ECDF over all problems and the 41 targets "
+  md << "![Convergence per problem](convergence.png)\n\n![Runtime ECDF per dimension](ecdf.png)\n\n"
+     << "## Ranking\n\nBy the area under the runtime ECDF over all problems and the 41 targets "
         "10^0 … 10^-8 (log experiments; 1 = every target at once); rank intervals by resampling "
         "problem instances.\n\n| rank | tuner | ECDF area | rank 95 % |\n|---|---|---|---|\n";
   for (const RankEntry& r : result.ranking) {
@@ -198,8 +210,8 @@ std::string Summary(const CompareResult& result, const Config& config) {
     md << "\n" << Table(result, problem, config);
   }
   md << "\n## What tuning costs the plant\n\nOver every experiment a tuner ran (noise-free traces): "
-        "experiments that diverged, the largest constraint error and the largest torque. No "
-        "problem declares a safe region yet.\n\n"
+        "experiments that diverged, the largest constraint error and the largest torque; per "
+        "problem the gentlest tuner first. No problem declares a safe region yet.\n\n"
      << CostTable(result)
      << "\nFiles: `runs.csv`, `curves.csv` (per experiment), `fixed_budget.csv`, `fixed_target.csv`, "
         "`ecdf.csv` (per problem and pooled per dimension), `ranking.csv`, `truth.csv`, `ioh/` "
