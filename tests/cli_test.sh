@@ -81,6 +81,24 @@ if /usr/bin/python3 -c 'import csv' 2>/dev/null; then
   /usr/bin/python3 "$(dirname "$0")/ioh_check.py" "$WORK/suite" > "$WORK/ioh.txt"
   check "IOHprofiler export agrees with curves.csv (independent parser)" test $? -eq 0
 fi
+# The same suite study cut into 3 shards and merged gives the same bits.
+for k in 0 1 2; do
+  "$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
+    --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/shard$k" \
+    --truth-dir "$WORK/truth" --shard $k/3 > /dev/null 2>&1
+done
+"$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
+  --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/merged" \
+  --truth-dir "$WORK/truth" --merge "$WORK/shard0,$WORK/shard1,$WORK/shard2" > /dev/null 2>&1
+check "compare --merge of 3 shards exits 0" test $? -eq 0
+for f in curves.csv fixed_budget.csv fixed_target.csv ecdf.csv ranking.csv; do
+  check "compare $f: 3 merged shards = one run" cmp -s "$WORK/suite/$f" "$WORK/merged/$f"
+done
+"$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
+  --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/merged2" \
+  --truth-dir "$WORK/truth" --merge "$WORK/shard0,$WORK/shard1" > /dev/null 2> "$WORK/err.txt"
+check "compare --merge with a shard missing: exit 2" test $? -eq 2
+check "compare --merge names the missing run" grep -q "is in 0 of the shard folders" "$WORK/err.txt"
 "$BIN" compare --problems papr --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown problem: exit 2" test $? -eq 2
 check "unknown problem named with the known ones" grep -q "problem 'papr' is unknown: expected one of paper" "$WORK/err.txt"

@@ -20,6 +20,27 @@
 
 namespace tunebench {
 
+namespace {
+
+// "K/N" with integers 0 <= K < N <= 100000, nothing else.
+void ParseComparisonShard(const std::string& text, int* shard, int* num_shards) {
+  const auto slash = text.find('/');
+  auto digits = [](const std::string& s) {
+    return !s.empty() && s.size() <= 6 && s.find_first_not_of("0123456789") == std::string::npos;
+  };
+  const std::string k = text.substr(0, slash), n = slash == std::string::npos ? "" : text.substr(slash + 1);
+  if (slash == std::string::npos || !digits(k) || !digits(n) || std::stoi(n) < 1 ||
+      std::stoi(n) > 100000 || std::stoi(k) >= std::stoi(n)) {
+    throw ConfigError(fmt::format("--shard = \"{}\" is invalid: expected K/N with integers 0 <= K < N, "
+                                  "e.g. 0/8",
+                                  text));
+  }
+  *shard = std::stoi(k);
+  *num_shards = std::stoi(n);
+}
+
+}  // namespace
+
 void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   auto options = std::make_shared<CompareOptions>();
   auto config_path = std::make_shared<std::string>();
@@ -52,6 +73,12 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", options->out_dir, "output folder")->capture_default_str();
   cmd->add_option("--truth-dir", options->truth_dir, "ground-truth cache folder")->capture_default_str();
   cmd->add_flag("--refresh-truth", options->refresh_truth, "recompute the ground truth");
+  auto shard = std::make_shared<std::string>();
+  cmd->add_option("--shard", *shard, "K/N: run only the runs with index ≡ K (mod N) and write them "
+                                     "raw to --out (shard_runs.json), for a cluster");
+  cmd->add_option("--merge", options->merge_dirs,
+                  "grade the shards' folders together (the same flags and config as the shards)")
+      ->delimiter(',');
   cmd->add_flag("!--no-figures", options->figures, "write the CSVs and summary only");
   cmd->callback([=] {
     Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
@@ -64,6 +91,10 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
     if (*repetitions > 0) config.compare.repetitions = *repetitions;
     if (*budget > 0) config.compare.budget = *budget;
     if (!instances->empty()) options->instances = ParseInstances(*instances);
+    if (!shard->empty()) ParseComparisonShard(*shard, &options->shard, &options->num_shards);
+    if (options->num_shards > 1 && !options->merge_dirs.empty()) {
+      throw ConfigError("--shard and --merge go apart: run the shards, then merge their folders");
+    }
     if (options->noise && (!options->suite.empty() || !options->problems.empty())) {
       throw ConfigError("--noise applies to the config's own problem; a suite has its noisy problems "
                         "(e.g. paper-noise-low)");

@@ -15,6 +15,13 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "experiments/io/atomic_file.h"
+#include "experiments/io/manifest.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/suite/problems.h"
 #include "experiments/tuner_registry.h"
@@ -24,6 +31,7 @@
 namespace tunebench {
 namespace {
 
+namespace fs = std::filesystem;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::uint64_t Mix(const std::string& text, int instance) {
@@ -233,50 +241,142 @@ void GroundTruths(CompareResult* result, const CompareOptions& options) {
   }
 }
 
-void RunAll(const Config& config, CompareResult* result) {
-  struct Job {
-    std::size_t instance;
-    std::string tuner;
-    int r;
-  };
-  const int R = config.compare.repetitions;
+struct Job {
+  std::size_t instance;
+  std::string tuner;
+  int r;
+};
+
+// The study's runs in a fixed order (instance, tuner, repetition), with their shared starts.
+struct JobList {
   std::vector<Job> jobs;
-  std::vector<std::vector<GainVector>> starts(result->instances.size());
-  std::vector<std::vector<double>> J0(result->instances.size());
-  std::vector<std::uint64_t> seeds(result->instances.size());
-  for (std::size_t k = 0; k < result->instances.size(); ++k) {
-    const CompareInstance& inst = result->instances[k];
-    seeds[k] = inst.problem == "config" ? 0 : Mix(inst.base, inst.instance);
+  std::vector<std::vector<GainVector>> starts;
+  std::vector<std::vector<double>> J0;
+  std::vector<std::uint64_t> seeds;
+};
+
+JobList BuildJobs(const Config& config, const CompareResult& result) {
+  const int R = config.compare.repetitions;
+  JobList list;
+  list.starts.resize(result.instances.size());
+  list.J0.resize(result.instances.size());
+  list.seeds.resize(result.instances.size());
+  for (std::size_t k = 0; k < result.instances.size(); ++k) {
+    const CompareInstance& inst = result.instances[k];
+    list.seeds[k] = inst.problem == "config" ? 0 : Mix(inst.base, inst.instance);
     for (int r = 0; r < R; ++r) {  // every tuner gets the same starts
-      Random rng(StreamSeed(config.compare.seed ^ seeds[k], static_cast<std::uint64_t>(r)));
-      starts[k].push_back(inst.setup->gains.DrawStart(rng));
-      J0[k].push_back(inst.setup->CleanJ(starts[k].back()));
+      Random rng(StreamSeed(config.compare.seed ^ list.seeds[k], static_cast<std::uint64_t>(r)));
+      list.starts[k].push_back(inst.setup->gains.DrawStart(rng));
+      list.J0[k].push_back(inst.setup->CleanJ(list.starts[k].back()));
     }
-    for (const std::string& tuner : result->tuners) {
+    for (const std::string& tuner : result.tuners) {
       std::string why;
       if (!TunerRegistry::Global().Create(tuner, config)->Accepts(inst.setup->gains.box, &why)) continue;
-      for (int r = 0; r < R; ++r) jobs.push_back({k, tuner, r});
+      for (int r = 0; r < R; ++r) list.jobs.push_back({k, tuner, r});
     }
   }
-  result->runs.resize(jobs.size());
+  return list;
+}
+
+// Runs the jobs of this shard (index ≡ shard mod num_shards), in parallel, each into its slot.
+void RunJobs(const JobList& list, const CompareOptions& options, CompareResult* result) {
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < list.jobs.size(); ++i) {
+    if (static_cast<int>(i % static_cast<std::size_t>(options.num_shards)) == options.shard) mine.push_back(i);
+  }
+  result->runs.resize(list.jobs.size());
+  result->shard_jobs = mine;
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(result->threads));
   const ProgressCallback progress = TerminalProgress("runs");
   std::atomic<int> finished{0};
   std::mutex print;
-  tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) {
-    const Job& job = jobs[i];
+  tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t m) {
+    const std::size_t i = mine[m];
+    const Job& job = list.jobs[i];
     result->runs[i] = RunOne(result->instances[job.instance], job.instance, job.tuner, job.r,
-                             starts[job.instance][static_cast<std::size_t>(job.r)],
-                             J0[job.instance][static_cast<std::size_t>(job.r)], seeds[job.instance]);
+                             list.starts[job.instance][static_cast<std::size_t>(job.r)],
+                             list.J0[job.instance][static_cast<std::size_t>(job.r)], list.seeds[job.instance]);
     const int n = ++finished;
     if (progress) {
       std::lock_guard<std::mutex> lock(print);
-      progress(n, static_cast<int>(jobs.size()));
+      progress(n, static_cast<int>(mine.size()));
     }
   });
-  // J* per instance: the truth, or the best noise-free J of any run if lower (COCO's practice).
-  for (std::size_t k = 0; k < result->instances.size(); ++k) result->instances[k].J_star = result->instances[k].truth.J_star;
+}
+
+nlohmann::json Numbers(const std::vector<double>& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr));
+  return a;
+}
+std::vector<double> FromNumbers(const nlohmann::json& a) {
+  std::vector<double> v;
+  for (const auto& x : a) v.push_back(x.is_null() ? kInf : x.get<double>());
+  return v;
+}
+GainVector ToGains(const std::vector<double>& v) {
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+
+// Every run of a merged study, from the shards' files; each job must appear exactly once and
+// match the job list (problem, instance, tuner, repetition, start).
+void ReadShards(const JobList& list, const CompareOptions& options, CompareResult* result) {
+  result->runs.assign(list.jobs.size(), CompareRun{});
+  std::vector<int> seen(list.jobs.size(), 0);
+  for (const std::string& dir : options.merge_dirs) {
+    const fs::path file = fs::path(dir) / "shard_runs.json";
+    try {
+      std::ifstream in(file);
+      if (!in) throw std::runtime_error("missing or unreadable");
+      const nlohmann::json j = nlohmann::json::parse(in);
+      if (j.at("jobs").get<std::size_t>() != list.jobs.size()) throw std::runtime_error("it belongs to another study (job count)");
+      for (const auto& r : j.at("runs")) {
+        const std::size_t i = r.at("index").get<std::size_t>();
+        if (i >= list.jobs.size()) throw std::runtime_error("a run index is out of range");
+        const Job& job = list.jobs[i];
+        const CompareInstance& inst = result->instances[job.instance];
+        if (r.at("problem") != inst.problem || r.at("instance") != inst.instance ||
+            r.at("tuner") != job.tuner || r.at("repetition") != job.r ||
+            r.at("J0").get<double>() != list.J0[job.instance][static_cast<std::size_t>(job.r)]) {
+          throw std::runtime_error(fmt::format("run {} does not match this study's run {}", i, i));
+        }
+        CompareRun& run = result->runs[i];
+        run.instance = job.instance;
+        run.tuner = job.tuner;
+        run.repetition = job.r;
+        run.rho0 = list.starts[job.instance][static_cast<std::size_t>(job.r)];
+        run.J0 = r.at("J0").get<double>();
+        run.best_clean = FromNumbers(r.at("best_clean"));
+        run.recommended_clean = FromNumbers(r.at("recommended_clean"));
+        run.recommended = ToGains(r.at("recommended").get<std::vector<double>>());
+        run.experiments = r.at("experiments").get<int>();
+        run.reason = r.at("reason").get<std::string>();
+        run.message = r.at("message").get<std::string>();
+        run.wall_seconds = r.at("wall_seconds").get<double>();
+        run.experiment_seconds = r.at("experiment_seconds").get<double>();
+        run.diverged = r.at("diverged").get<int>();
+        run.peak_error = r.at("peak_error").get<double>();
+        run.peak_torque = r.at("peak_torque").get<double>();
+        ++seen[i];
+      }
+    } catch (const std::exception& e) {
+      throw ConfigError(fmt::format("compare --merge: cannot use '{}': {}", file.string(), e.what()));
+    }
+  }
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    if (seen[i] != 1) {
+      throw ConfigError(fmt::format("compare --merge: run {} ({} on {} instance {}, repetition {}) is "
+                                    "in {} of the shard folders: expected exactly one",
+                                    i, list.jobs[i].tuner, result->instances[list.jobs[i].instance].problem,
+                                    result->instances[list.jobs[i].instance].instance, list.jobs[i].r, seen[i]));
+    }
+  }
+}
+
+// J* per instance: the truth, or the best noise-free J of any run if lower (COCO's practice).
+void FinalJStar(CompareResult* result) {
+  for (CompareInstance& inst : result->instances) inst.J_star = inst.truth.J_star;
   for (const CompareRun& run : result->runs) {
     double& J_star = result->instances[run.instance].J_star;
     if (!run.best_clean.empty()) J_star = std::min(J_star, run.best_clean.back());
@@ -457,14 +557,54 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
                            result.tuners.size(), result.instances.size(), result.problems.size(),
                            result.repetitions, result.budget);
   GroundTruths(&result, options);
-  RunAll(config, &result);
+  const JobList jobs = BuildJobs(config, result);
+  if (!options.merge_dirs.empty()) {
+    ReadShards(jobs, options, &result);
+  } else {
+    RunJobs(jobs, options, &result);
+  }
+  if (options.num_shards > 1) {  // one shard's runs: written raw, graded when merged
+    result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+  }
+  FinalJStar(&result);
   AllStatistics(config, &result);
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 
+static nlohmann::json ShardRunsJson(const CompareResult& result) {
+  nlohmann::json runs = nlohmann::json::array();
+  for (std::size_t i : result.shard_jobs) {
+    const CompareRun& run = result.runs[i];
+    const CompareInstance& inst = result.instances[run.instance];
+    runs.push_back({{"index", i}, {"problem", inst.problem}, {"instance", inst.instance},
+                    {"tuner", run.tuner}, {"repetition", run.repetition}, {"J0", run.J0},
+                    {"best_clean", Numbers(run.best_clean)},
+                    {"recommended_clean", Numbers(run.recommended_clean)},
+                    {"recommended", std::vector<double>(run.recommended.data(), run.recommended.data() + run.recommended.size())},
+                    {"experiments", run.experiments}, {"reason", run.reason}, {"message", run.message},
+                    {"wall_seconds", run.wall_seconds}, {"experiment_seconds", run.experiment_seconds},
+                    {"diverged", run.diverged}, {"peak_error", run.peak_error}, {"peak_torque", run.peak_torque}});
+  }
+  return {{"jobs", result.runs.size()}, {"runs", runs}};
+}
+
 int RunCompare(const Config& config, const CompareOptions& options) {
   const CompareResult result = RunCompareStudy(config, options);
+  if (options.num_shards > 1) {
+    nlohmann::json j = ShardRunsJson(result);
+    j["shard"] = options.shard;
+    j["num_shards"] = options.num_shards;
+    j["config_toml"] = ToToml(config);
+    j["finished"] = UtcNow();
+    WriteFileAtomically(fs::path(options.out_dir) / "shard_runs.json", j.dump() + "\n");
+    std::cout << fmt::format("  shard {}/{}: {} of {} runs in {:.1f} s; merge the shards' folders with "
+                             "`tunebench compare <same flags> --merge DIR...`\n",
+                             options.shard, options.num_shards, result.shard_jobs.size(),
+                             result.runs.size(), result.wall_seconds);
+    return 0;
+  }
   WriteCompareResults(result, config, options);
   return 0;
 }

@@ -37,6 +37,10 @@ struct CompareOptions {
   std::vector<int> instances;         // their instances ([] = 1)
   int threads = 0;      // 0: all cores; results do not depend on it
   bool figures = true;
+  // A cluster: shard K of N runs the runs with index ≡ K (mod N) and writes them raw
+  // (shard_runs.json); --merge with the shards' folders grades them all, bit for bit as one run.
+  int shard = 0, num_shards = 1;
+  std::vector<std::string> merge_dirs;
 };
 
 // One (problem, instance) of the study, with its set-up and ground truth.
@@ -92,6 +96,7 @@ struct CompareResult {
   int repetitions = 0, budget = 0, threads = 0;
   std::vector<double> targets;        // COCO’s fifths of a decade, 41
   std::vector<CompareRun> runs;
+  std::vector<std::size_t> shard_jobs;                        // the runs this process ran
   std::vector<TunerStatistics> statistics;                    // per (problem, tuner)
   std::vector<std::pair<std::string, TunerStatistics>> pooled;  // per ("dim N" | "all", tuner)
   std::vector<RankEntry> ranking;
