@@ -156,8 +156,8 @@ SuiteSelection FindSuite(const std::string& name) {
   if (name == "default") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) s.problems.push_back(p.name);
     s.instances = {1, 2, 3};
-    s.repetitions = 3;
-    s.budget = 150;
+    s.repetitions = 2;
+    s.budget = 100;
   } else if (name == "quick") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) {
       if (p.noise_fraction == 0) s.problems.push_back(p.name);
