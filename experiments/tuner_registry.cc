@@ -5,9 +5,11 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "tuners/bo/bo_tuner.h"
 #include "tuners/ceres/ceres_tuner.h"
 #include "tuners/ift/ift_tuner.h"
 #include "tuners/nlopt/nlopt_tuner.h"
+#include "tuners/pagmo/pagmo_tuner.h"
 #include "tuners/random_search/random_search_tuner.h"
 #include "tuners/spsa/spsa_tuner.h"
 
@@ -40,6 +42,16 @@ std::unique_ptr<Tuner> MakeRandom(const Config& config) {
   return std::make_unique<RandomSearchTuner>(config.tuner.random);
 }
 
+PagmoTuner::Options PagmoOptions(const Config& config, PagmoTuner::Algorithm algorithm) {
+  PagmoTuner::Options o = config.tuner.pagmo;
+  o.algorithm = algorithm;
+  return o;
+}
+
+std::unique_ptr<Tuner> MakeBo(const Config& config) {
+  return std::make_unique<BoTuner>(config.tuner.bo);
+}
+
 }  // namespace
 
 TunerRegistry& TunerRegistry::Global() {
@@ -68,6 +80,17 @@ TunerRegistry& TunerRegistry::Global() {
     }
     r->Register("spsa", "SPSA, 2 experiments per iteration, log gains ([tuner.spsa])", MakeSpsa);
     r->Register("random", "log-uniform random search, the floor ([tuner.random])", MakeRandom);
+    const auto pagmo = [r](PagmoTuner::Algorithm algorithm, const char* description) {
+      r->Register(PagmoTuner::NameOf(algorithm), description,
+                  [algorithm](const Config& c) -> std::unique_ptr<Tuner> {
+                    return std::make_unique<PagmoTuner>(PagmoOptions(c, algorithm));
+                  });
+    };
+    pagmo(PagmoTuner::Algorithm::kCmaes, "pagmo2 CMA-ES with IPOP restarts, log gains ([tuner.pagmo])");
+    pagmo(PagmoTuner::Algorithm::kXnes, "pagmo2 xNES (natural evolution strategy) with IPOP restarts, log gains ([tuner.pagmo])");
+    pagmo(PagmoTuner::Algorithm::kSade, "pagmo2 self-adaptive differential evolution (jDE), log gains ([tuner.pagmo])");
+    pagmo(PagmoTuner::Algorithm::kPso, "pagmo2 particle swarm (constriction, lbest ring), log gains ([tuner.pagmo])");
+    r->Register("bo", "Bayesian optimisation: GP on log J, expected improvement, log gains ([tuner.bo])", MakeBo);
     return r;
   }();
   return *registry;

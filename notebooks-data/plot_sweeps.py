@@ -379,8 +379,11 @@ def generic(name, folder, land, meta):
     fig, ax = plt.subplots(figsize=(7, 4.5))
     if numeric:
         x = numeric[0]
-        others = [k for k in axis_keys if k != x]
-        groups = runs.groupby([runs[k].astype(str) for k in others]) if others else [("", runs)]
+        # Keys zipped with x (one value per value of x and back) are not other settings.
+        others = [k for k in axis_keys if k != x and not (
+            runs.groupby(x)[k].nunique().max() == 1 and runs.groupby(k)[x].nunique().max() == 1)]
+        keys = [runs[k].astype(str) for k in others]
+        groups = runs.groupby(keys if len(keys) > 1 else keys[0]) if keys else [("", runs)]
         for lab, g in groups:
             g = g.sort_values(x)
             ax.plot(g[x], g["final_J"], "o-", ms=4, label=str(lab))

@@ -18,3 +18,13 @@ target_link_libraries(tunebench_tuners PUBLIC tunebench_lib PRIVATE tunebench_wa
 find_package(Ceres REQUIRED)
 target_sources(tunebench_tuners PRIVATE ceres/ceres_tuner.cc)
 target_link_libraries(tunebench_tuners PUBLIC Ceres::ceres)
+
+# pagmo2 population-based tuners (tuners/pagmo/): CMA-ES (IPOP), xNES, self-adaptive DE, PSO.
+# Debian libpagmo-dev 2.18 exports Pagmo::pagmo (it brings Boost.Serialization and Eigen).
+find_package(Pagmo REQUIRED)
+target_sources(tunebench_tuners PRIVATE pagmo/pagmo_tuner.cc)
+target_link_libraries(tunebench_tuners PRIVATE Pagmo::pagmo)
+
+# Bayesian optimisation (tuners/bo/): a Gaussian process on Eigen, NLopt for its
+# hyper-parameters and the acquisition.
+target_sources(tunebench_tuners PRIVATE bo/gaussian_process.cc bo/bo_tuner.cc)

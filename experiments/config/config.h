@@ -14,9 +14,11 @@
 #include <utility>
 #include <vector>
 
+#include "tuners/bo/bo_tuner.h"
 #include "tuners/ceres/ceres_tuner.h"
 #include "tuners/ift/ift_tuner.h"
 #include "tuners/nlopt/nlopt_tuner.h"
+#include "tuners/pagmo/pagmo_tuner.h"
 #include "tuners/random_search/random_search_tuner.h"
 #include "tuners/spsa/spsa_tuner.h"
 
@@ -56,6 +58,8 @@ struct Config {
     CeresTuner::Options ceres;  // method: from tuner.kind
     SpsaTuner::Options spsa;
     RandomSearchTuner::Options random;
+    PagmoTuner::Options pagmo;  // algorithm: from tuner.kind
+    BoTuner::Options bo;
   } tuner;
 
   struct Compare {  // `tunebench compare`: tuners × repetitions on one budget
@@ -300,6 +304,11 @@ void VisitTuner(Visitor& v, Config& c) {
   VisitTunerOptions(v, "tuner.spsa", "SPSA in log gains, Spall's gains a_k = a/(k+1+A)^alpha, "
                     "c_k = c/(k+1)^gamma.", t.spsa);
   VisitTunerOptions(v, "tuner.random", "Log-uniform random search in the box: the floor.", t.random);
+  VisitTunerOptions(v, "tuner.pagmo", "pagmo2 population tuners in log gains (\"pagmo-cmaes\" with "
+                    "IPOP restarts, \"pagmo-xnes\", \"pagmo-sade\", \"pagmo-pso\"); one generation "
+                    "per iteration.", t.pagmo);
+  VisitTunerOptions(v, "tuner.bo", "Bayesian optimisation (\"bo\"): GP (Matérn 5/2, ARD) on log J "
+                    "over log gains, EI or LCB.", t.bo);
 }
 
 // Every key once: the reader, the writer, the canonical form and the documentation all walk it.

@@ -1,0 +1,474 @@
+#include "tuners/bo/bo_tuner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <stdexcept>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlopt.hpp>
+
+namespace tunebench {
+namespace {
+
+constexpr std::uint64_t kBoStream = 0x4241'594f;  // "BAYO": not shared with other tuners
+constexpr int kDesignTries = 20;                  // hypercubes compared by maximin distance
+constexpr int kPolishEvaluations = 100;           // LBFGS evaluations per acquisition start
+constexpr double kPerturbationScales[] = {0.1, 0.01, 0.001};  // around the incumbent (u units)
+constexpr double kVeryLow = -1e100;  // the acquisition where it is exactly 0 (log EI = −∞)
+constexpr double kTinyJ = 1e-300;    // log J of J = 0
+constexpr int kRestartAllBelow = 50;  // observations: hyper-parameter random starts every fit
+constexpr int kRestartPeriod = 10;    // ... then at every 10th observation
+
+// log h(z) with h(z) = φ(z) + z Φ(z) (EI = σ h(z)), and the ratios Φ/h and φ/h for the
+// gradient; the Mills-ratio series below z = −10, where both terms of h cancel.
+void LogEiTerms(double z, double* log_h, double* Phi_over_h, double* phi_over_h) {
+  const double log_phi = -0.5 * z * z - 0.5 * std::log(2.0 * std::numbers::pi);
+  if (z > -10.0) {
+    const double phi = std::exp(log_phi);
+    const double Phi = 0.5 * std::erfc(-z / std::numbers::sqrt2);
+    const double h = phi + z * Phi;
+    *log_h = std::log(h);
+    *Phi_over_h = Phi / h;
+    *phi_over_h = phi / h;
+    return;
+  }
+  const double z2 = z * z;
+  const double series = 1.0 / z2 - 3.0 / (z2 * z2) + 15.0 / (z2 * z2 * z2);  // h/φ
+  *log_h = log_phi + std::log(series);
+  *phi_over_h = 1.0 / series;
+  *Phi_over_h = (1.0 / -z) * (1.0 - 1.0 / z2 + 3.0 / (z2 * z2)) / series;  // (Φ/φ)(φ/h)
+}
+
+struct PolishObjective {
+  const BayesianOptimizer* bo = nullptr;
+  int dim = 0;
+  double best_value = -std::numeric_limits<double>::infinity();
+  Eigen::VectorXd best_u;
+
+  double operator()(const double* x, double* grad) {
+    const Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(x, dim);
+    Eigen::VectorXd g;
+    const double a = bo->Acquisition(u, grad != nullptr ? &g : nullptr);
+    if (grad != nullptr) {
+      for (int i = 0; i < dim; ++i) grad[i] = std::isfinite(g[i]) ? -g[i] : 0.0;
+    }
+    if (a > best_value) {
+      best_value = a;
+      best_u = u;
+    }
+    return -a;
+  }
+};
+
+double PolishThunk(unsigned /*n*/, const double* x, double* grad, void* data) {
+  return (*static_cast<PolishObjective*>(data))(x, grad);
+}
+
+GaussianProcess::Options GpOptions(const BoTuner::Options& o, bool noisy) {
+  GaussianProcess::Options g;
+  g.standardize = true;
+  g.center = GaussianProcess::Center::kMax;  // pessimistic prior mean (see bo_tuner.h)
+  g.learn_noise = noisy;
+  g.noise_variance = noisy ? o.noise_floor : o.noiseless_variance;
+  g.fit_starts = o.hyper_starts;
+  return g;
+}
+
+}  // namespace
+
+bool BoTuner::Options::IsValid(std::string* error) const {
+  auto bad = [error](const char* key, const std::string& value, const char* expected) {
+    *error = fmt::format("tuner.bo.{} = {} is invalid: expected {}", key, value, expected);
+    return false;
+  };
+  if (initial_points < 0) {
+    return bad("initial_points", std::to_string(initial_points),
+               "an integer >= 1, or 0 for max(2n + 1, 5)");
+  }
+  if (!(std::isfinite(xi) && xi >= 0)) {
+    return bad("xi", fmt::format("{}", xi), "a finite number >= 0");
+  }
+  if (!(std::isfinite(kappa) && kappa >= 0)) {
+    return bad("kappa", fmt::format("{}", kappa), "a finite number >= 0");
+  }
+  if (candidates < 1) return bad("candidates", std::to_string(candidates), "an integer >= 1");
+  if (acquisition_starts < 0) {
+    return bad("acquisition_starts", std::to_string(acquisition_starts), "an integer >= 0");
+  }
+  if (hyper_starts < 0) return bad("hyper_starts", std::to_string(hyper_starts), "an integer >= 0");
+  if (!(std::isfinite(noise_floor) && noise_floor > 0 && noise_floor < 1)) {
+    return bad("noise_floor", fmt::format("{}", noise_floor), "a number in (0, 1)");
+  }
+  if (!(std::isfinite(noiseless_variance) && noiseless_variance > 0 && noiseless_variance < 1)) {
+    return bad("noiseless_variance", fmt::format("{}", noiseless_variance), "a number in (0, 1)");
+  }
+  if (!(std::isfinite(crash_margin) && crash_margin >= 0)) {
+    return bad("crash_margin", fmt::format("{}", crash_margin), "a finite number >= 0");
+  }
+  return true;
+}
+
+BoTuner::BoTuner(const Options& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+// ---------------------------------------------------------------------------------------------
+// BayesianOptimizer
+
+BayesianOptimizer::BayesianOptimizer(const BoTuner::Options& options, int dim, bool noisy,
+                                     std::uint64_t seed)
+    : options_(options), dim_(dim), noisy_(noisy), rng_(seed), gp_(dim, GpOptions(options, noisy)) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+void BayesianOptimizer::Add(const Eigen::VectorXd& u, double J) {
+  if (u.size() != dim_ || !u.allFinite()) {
+    throw std::invalid_argument("BayesianOptimizer::Add: u must be a finite point of the cube");
+  }
+  U_.push_back(u);
+  J_.push_back(std::isnan(J) ? std::numeric_limits<double>::infinity() : J);
+}
+
+std::vector<Eigen::VectorXd> BayesianOptimizer::InitialDesign(const Eigen::VectorXd& u0,
+                                                               int points) {
+  std::vector<Eigen::VectorXd> design = {u0};
+  const int m = points - 1;
+  if (m <= 0) return design;
+  std::vector<Eigen::VectorXd> best;
+  double best_score = -1.0;
+  std::vector<int> perm(static_cast<std::size_t>(m));
+  for (int t = 0; t < kDesignTries; ++t) {
+    std::vector<Eigen::VectorXd> lhs(static_cast<std::size_t>(m), Eigen::VectorXd(dim_));
+    for (int j = 0; j < dim_; ++j) {
+      std::iota(perm.begin(), perm.end(), 0);
+      for (int i = m - 1; i > 0; --i) {  // Fisher–Yates
+        const int k = std::min(i, static_cast<int>(rng_.Uniform() * (i + 1)));
+        std::swap(perm[static_cast<std::size_t>(i)], perm[static_cast<std::size_t>(k)]);
+      }
+      for (int i = 0; i < m; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        lhs[k][j] = (perm[k] + rng_.Uniform()) / m;
+      }
+    }
+    double score = std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < lhs.size(); ++a) {
+      score = std::min(score, (lhs[a] - u0).norm());
+      for (std::size_t b = a + 1; b < lhs.size(); ++b) {
+        score = std::min(score, (lhs[a] - lhs[b]).norm());
+      }
+    }
+    if (score > best_score) {
+      best_score = score;
+      best = std::move(lhs);
+    }
+  }
+  design.insert(design.end(), best.begin(), best.end());
+  return design;
+}
+
+Eigen::VectorXd BayesianOptimizer::Targets() const {
+  const int n = size();
+  Eigen::VectorXd y(n);
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int i = 0; i < n; ++i) {
+    const double J = J_[static_cast<std::size_t>(i)];
+    if (!std::isfinite(J)) continue;
+    y[i] = options_.log_cost ? std::log(std::max(J, kTinyJ)) : J;
+    lo = std::min(lo, y[i]);
+    hi = std::max(hi, y[i]);
+  }
+  const double range = hi > lo ? hi - lo : 1.0;
+  const double crash = hi + options_.crash_margin * range;
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(J_[static_cast<std::size_t>(i)])) y[i] = crash;
+  }
+  return y;
+}
+
+void BayesianOptimizer::Fit() {
+  if (fitted_size_ == size()) return;
+  const int n = size();
+  Eigen::MatrixXd U(dim_, n);
+  for (int i = 0; i < n; ++i) U.col(i) = U_[static_cast<std::size_t>(i)];
+  const Eigen::VectorXd y = Targets();
+  gp_.SetData(U, y);
+  // Random restarts while the likelihood is still multimodal (few points), then at every 10th
+  // observation; the warm start alone in between (each fit costs O(n³) per evaluation).
+  const bool restarts = n < kRestartAllBelow || n % kRestartPeriod == 0;
+  gp_.FitHyperparameters(rng_, restarts ? options_.hyper_starts : 0);
+  fitted_size_ = n;
+  incumbent_ = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(J_[static_cast<std::size_t>(i)])) continue;
+    if (noisy_) {
+      double mean = 0.0, variance = 0.0;
+      gp_.Predict(U.col(i), &mean, &variance);
+      incumbent_ = std::min(incumbent_, mean);
+    } else {
+      incumbent_ = std::min(incumbent_, y[i]);
+    }
+  }
+}
+
+int BayesianOptimizer::BestPosteriorIndex() {
+  int best = -1;
+  double best_mean = std::numeric_limits<double>::infinity();
+  bool any = false;
+  for (double J : J_) any = any || std::isfinite(J);
+  if (!any) return -1;
+  Fit();
+  for (int i = 0; i < size(); ++i) {
+    if (!std::isfinite(J_[static_cast<std::size_t>(i)])) continue;
+    double mean = 0.0, variance = 0.0;
+    gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, &variance);
+    if (mean < best_mean) {
+      best_mean = mean;
+      best = i;
+    }
+  }
+  return best;
+}
+
+double BayesianOptimizer::Acquisition(const Eigen::VectorXd& u, Eigen::VectorXd* gradient) const {
+  double mu = 0.0, var = 0.0;
+  Eigen::VectorXd dmu, dvar;
+  gp_.Predict(u, &mu, &var, gradient != nullptr ? &dmu : nullptr,
+              gradient != nullptr ? &dvar : nullptr);
+  return AcquisitionValue(mu, var, gradient != nullptr ? &dmu : nullptr, &dvar, gradient);
+}
+
+double BayesianOptimizer::AcquisitionValue(double mu, double var, const Eigen::VectorXd* dmu,
+                                           const Eigen::VectorXd* dvar,
+                                           Eigen::VectorXd* gradient) const {
+  const double scale = gp_.output_scale();
+  const double sd = std::sqrt(var);
+  const bool has_sd = sd > 1e-12 * scale;
+  const bool grad = gradient != nullptr && dmu != nullptr;
+  if (options_.acquisition == BoTuner::Acquisition::kLowerConfidenceBound) {
+    if (grad) {
+      *gradient = -*dmu;
+      if (has_sd) *gradient += options_.kappa * *dvar / (2.0 * sd);
+    }
+    return -(mu - options_.kappa * sd);
+  }
+  // log EI, EI = E[max(y* − ξ s_y − f, 0)].
+  const double improvement = incumbent_ - options_.xi * scale - mu;
+  if (!has_sd) {
+    if (improvement > 0) {
+      if (grad) *gradient = -*dmu / improvement;
+      return std::log(improvement);
+    }
+    if (grad) gradient->setZero(dim_);
+    return kVeryLow;
+  }
+  const double z = improvement / sd;
+  double log_h = 0.0, Phi_over_h = 0.0, phi_over_h = 0.0;
+  LogEiTerms(z, &log_h, &Phi_over_h, &phi_over_h);
+  if (!std::isfinite(log_h)) {
+    if (grad) gradient->setZero(dim_);
+    return kVeryLow;
+  }
+  if (grad) {
+    // d log EI = (−Φ dμ + φ dσ) / (σ h),  dσ = dvar / (2σ).
+    *gradient = (-Phi_over_h * *dmu + phi_over_h * *dvar / (2.0 * sd)) / sd;
+  }
+  return std::log(sd) + log_h;
+}
+
+Eigen::VectorXd BayesianOptimizer::Propose() {
+  int best_observed = -1;
+  double best_J = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < size(); ++i) {
+    if (J_[static_cast<std::size_t>(i)] < best_J) {
+      best_J = J_[static_cast<std::size_t>(i)];
+      best_observed = i;
+    }
+  }
+  if (best_observed < 0) {  // nothing to model yet
+    Eigen::VectorXd u(dim_);
+    for (int j = 0; j < dim_; ++j) u[j] = rng_.Uniform();
+    return u;
+  }
+  Fit();
+  if (noisy_) best_observed = BestPosteriorIndex();
+  const Eigen::VectorXd& incumbent = U_[static_cast<std::size_t>(best_observed)];
+
+  // Candidates: uniform, plus perturbations of the incumbent at three scales.
+  std::vector<Eigen::VectorXd> candidates;
+  const int local = std::max(1, options_.candidates / 20);
+  candidates.reserve(static_cast<std::size_t>(options_.candidates + 3 * local + 1));
+  for (int c = 0; c < options_.candidates; ++c) {
+    Eigen::VectorXd u(dim_);
+    for (int j = 0; j < dim_; ++j) u[j] = rng_.Uniform();
+    candidates.push_back(u);
+  }
+  candidates.push_back(incumbent);
+  for (double scale : kPerturbationScales) {
+    for (int c = 0; c < local; ++c) {
+      Eigen::VectorXd u(dim_);
+      for (int j = 0; j < dim_; ++j) {
+        u[j] = std::clamp(incumbent[j] + scale * rng_.Gaussian(), 0.0, 1.0);
+      }
+      candidates.push_back(u);
+    }
+  }
+  Eigen::MatrixXd C(dim_, static_cast<Eigen::Index>(candidates.size()));
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    C.col(static_cast<Eigen::Index>(c)) = candidates[c];
+  }
+  Eigen::VectorXd means, variances;
+  gp_.PredictBatch(C, &means, &variances);
+  std::vector<double> value(candidates.size());
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    const auto i = static_cast<Eigen::Index>(c);
+    value[c] = AcquisitionValue(means[i], variances[i], nullptr, nullptr, nullptr);
+  }
+  std::vector<std::size_t> order(candidates.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return value[a] > value[b]; });
+
+  PolishObjective objective;
+  objective.bo = this;
+  objective.dim = dim_;
+  objective.best_value = value[order[0]];
+  objective.best_u = candidates[order[0]];
+  if (options_.acquisition_starts > 0) {
+    nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(dim_));
+    opt.set_lower_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 0.0));
+    opt.set_upper_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 1.0));
+    opt.set_min_objective(PolishThunk, &objective);
+    opt.set_maxeval(kPolishEvaluations);
+    opt.set_ftol_rel(1e-12);
+    opt.set_xtol_rel(1e-10);
+    const int starts = std::min<int>(options_.acquisition_starts, static_cast<int>(order.size()));
+    for (int s = 0; s < starts; ++s) {
+      const Eigen::VectorXd& start = candidates[order[static_cast<std::size_t>(s)]];
+      std::vector<double> x(start.data(), start.data() + dim_);
+      double f = 0.0;
+      try {
+        opt.optimize(x, f);
+      } catch (const std::exception&) {
+        // Roundoff-limited or a failed line search: the best point seen is kept.
+      }
+    }
+  }
+  Eigen::VectorXd next = objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
+
+  // Noise-free, a repeat of an observed point teaches nothing: take the best candidate that is
+  // not one (EI is ~0 there anyway; this guards the nugget-sized leftovers).
+  if (!noisy_) {
+    auto repeated = [&](const Eigen::VectorXd& u) {
+      for (const Eigen::VectorXd& p : U_) {
+        if ((u - p).cwiseAbs().maxCoeff() < 1e-12) return true;
+      }
+      return false;
+    };
+    if (repeated(next)) {
+      for (std::size_t c : order) {
+        if (!repeated(candidates[c])) {
+          next = candidates[c];
+          break;
+        }
+      }
+    }
+  }
+  return next;
+}
+
+// ---------------------------------------------------------------------------------------------
+// BoTuner
+
+void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                     TuneSummary* summary) {
+  const GainBox& box = problem.box();
+  const int n = box.size();
+  const bool log = options_.log_gains;
+  const GainVector lo = box.SearchLower(log);
+  const GainVector width = box.SearchUpper(log) - lo;
+  auto to_rho = [&](const Eigen::VectorXd& u) -> GainVector {
+    GainVector x(n);
+    for (int i = 0; i < n; ++i) x[i] = lo[i] + width[i] * u[i];
+    return box.FromSearch(x, log);
+  };
+  Eigen::VectorXd u0(n);
+  {
+    const GainVector x0 = box.ToSearch(rho0, log);
+    for (int i = 0; i < n; ++i) u0[i] = std::clamp((x0[i] - lo[i]) / width[i], 0.0, 1.0);
+  }
+
+  BayesianOptimizer bo(options_, n, problem.noisy(), StreamSeed(options.seed, kBoStream));
+  const int design_size =
+      options_.initial_points > 0 ? options_.initial_points : DefaultInitialPoints(n);
+  const std::vector<Eigen::VectorXd> design = bo.InitialDesign(u0, design_size);
+
+  Trace trace;
+  std::vector<GainVector> evaluated;  // ρ of observation i
+  GainVector last_rho;
+  for (int i = 0;; ++i) {
+    Eigen::VectorXd u;
+    if (i < static_cast<int>(design.size())) {
+      u = design[static_cast<std::size_t>(i)];
+    } else if (problem.experiments_left() > 0) {
+      try {
+        u = bo.Propose();
+      } catch (const std::exception& e) {
+        summary->reason = StopReason::kFailure;
+        summary->message = fmt::format("BO could not propose experiment {} ({} observations): {}",
+                                       i, bo.size(), e.what());
+        break;
+      }
+    } else {
+      u = u0;  // refused below without a useless fit
+    }
+    const GainVector rho = i == 0 ? rho0 : to_rho(u);
+    if (!problem.Run(rho, &trace)) {
+      summary->reason = StopReason::kBudget;
+      summary->message = fmt::format(
+          "the budget of {} experiments is spent after {} experiments ({} of the initial design)",
+          problem.budget(), i, std::min<int>(i, static_cast<int>(design.size())));
+      break;
+    }
+    const double J = problem.Cost(trace);
+    bo.Add(u, J);
+    evaluated.push_back(rho);
+
+    IterationInfo info;
+    info.iteration = i;
+    info.experiments = problem.experiments_used();
+    info.rho = rho;
+    info.J = J;
+    info.parts = problem.Parts(trace);
+    if (i > 0) info.step = rho - last_rho;
+    last_rho = rho;
+    if (ReportIteration(options, info, summary)) {
+      summary->reason = StopReason::kCallback;
+      summary->message = fmt::format("a callback stopped the run at iteration {}", i);
+      break;
+    }
+    if (i >= options.max_iterations) {
+      summary->reason = StopReason::kIterations;
+      summary->message = fmt::format("reached max_iterations = {}", options.max_iterations);
+      break;
+    }
+  }
+
+  summary->final_rho = problem.best_rho().allFinite() ? problem.best_rho() : rho0;
+  if (problem.noisy()) {
+    try {
+      const int best = bo.BestPosteriorIndex();
+      if (best >= 0) summary->final_rho = evaluated[static_cast<std::size_t>(best)];
+    } catch (const std::exception&) {
+      // Keep the Problem's best.
+    }
+  }
+}
+
+}  // namespace tunebench

@@ -1,0 +1,360 @@
+#include "tuners/bo/gaussian_process.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlopt.hpp>
+
+namespace tunebench {
+namespace {
+
+const double kSqrt5 = std::sqrt(5.0);
+constexpr double kFirstJitter = 1e-10;  // × s²
+constexpr double kLastJitter = 1e-2;    // × s²
+constexpr double kMinPivot = 1e-12;     // × s²: smallest Cholesky pivot L_ii² accepted
+constexpr double kDefaultLengthScale = 0.3;
+
+// What NLopt minimises: −log p(z | θ) over the free entries of θ (all but the noise when it is
+// fixed). Keeps the best point seen, so a stop on roundoff or an exception loses nothing.
+struct FitObjective {
+  const GaussianProcess* gp = nullptr;
+  Eigen::VectorXd theta;  // the full θ; the free entries are overwritten per evaluation
+  int free = 0;
+  double best_value = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd best_theta;
+
+  int evaluations = 0;
+
+  double operator()(const double* x, double* grad) {
+    ++evaluations;
+    for (int i = 0; i < free; ++i) theta[i] = x[i];
+    Eigen::VectorXd g;
+    const double lml = gp->LogMarginalLikelihood(theta, grad != nullptr ? &g : nullptr);
+    if (!std::isfinite(lml)) {
+      if (grad != nullptr) std::fill(grad, grad + free, 0.0);
+      return 1e30;  // finite: LBFGS's line search backs off
+    }
+    if (grad != nullptr) {
+      for (int i = 0; i < free; ++i) grad[i] = -g[i];
+    }
+    if (-lml < best_value) {
+      best_value = -lml;
+      best_theta = theta;
+    }
+    return -lml;
+  }
+};
+
+double FitThunk(unsigned /*n*/, const double* x, double* grad, void* data) {
+  return (*static_cast<FitObjective*>(data))(x, grad);
+}
+
+}  // namespace
+
+double GaussianProcess::Matern52(double r) {
+  return (1.0 + kSqrt5 * r + (5.0 / 3.0) * r * r) * std::exp(-kSqrt5 * r);
+}
+
+GaussianProcess::GaussianProcess(int dim, const Options& options)
+    : dim_(dim), options_(options) {
+  if (dim < 1) throw std::invalid_argument(fmt::format("GaussianProcess: dim = {} < 1", dim));
+  if (!(options.min_length_scale > 0 && options.min_length_scale < options.max_length_scale &&
+        options.min_signal_variance > 0 &&
+        options.min_signal_variance < options.max_signal_variance &&
+        options.noise_variance > 0 &&
+        (!options.learn_noise || options.noise_variance < options.max_noise_variance))) {
+    throw std::invalid_argument("GaussianProcess: hyper-parameter bounds must be positive and "
+                                "ordered");
+  }
+  theta_ = DefaultHyperparameters();
+  X_.resize(dim, 0);
+}
+
+Eigen::VectorXd GaussianProcess::DefaultHyperparameters() const {
+  Eigen::VectorXd theta(dim_ + 2);
+  const double ell = std::clamp(kDefaultLengthScale, options_.min_length_scale,
+                                options_.max_length_scale);
+  theta.head(dim_).setConstant(std::log(ell));
+  theta[dim_] = std::log(std::clamp(1.0, options_.min_signal_variance,
+                                    options_.max_signal_variance));
+  theta[dim_ + 1] = std::log(options_.noise_variance);
+  return theta;
+}
+
+Eigen::VectorXd GaussianProcess::LowerBounds() const {
+  Eigen::VectorXd lo(dim_ + 2);
+  lo.head(dim_).setConstant(std::log(options_.min_length_scale));
+  lo[dim_] = std::log(options_.min_signal_variance);
+  lo[dim_ + 1] = std::log(options_.noise_variance);
+  return lo;
+}
+
+Eigen::VectorXd GaussianProcess::UpperBounds() const {
+  Eigen::VectorXd hi(dim_ + 2);
+  hi.head(dim_).setConstant(std::log(options_.max_length_scale));
+  hi[dim_] = std::log(options_.max_signal_variance);
+  hi[dim_ + 1] = std::log(options_.learn_noise ? options_.max_noise_variance
+                                               : options_.noise_variance);
+  return hi;
+}
+
+void GaussianProcess::SetData(const Eigen::MatrixXd& X, const Eigen::VectorXd& y) {
+  if (X.rows() != dim_ || X.cols() != y.size()) {
+    throw std::invalid_argument(fmt::format("GaussianProcess::SetData: X is {} × {} and y has {} "
+                                            "entries: expected {} × n and n",
+                                            X.rows(), X.cols(), y.size(), dim_));
+  }
+  if (!X.allFinite() || !y.allFinite()) {
+    throw std::invalid_argument("GaussianProcess::SetData: non-finite data");
+  }
+  X_ = X;
+  y_ = y;
+  const int n = size();
+  sqdist_.resize(static_cast<std::size_t>(dim_));
+  for (int i = 0; i < dim_; ++i) {
+    sqdist_[static_cast<std::size_t>(i)] =
+        (X.row(i).transpose().replicate(1, n) - X.row(i).replicate(n, 1)).array().square();
+  }
+  y_mean_ = 0.0;
+  y_scale_ = 1.0;
+  if (options_.standardize && n > 0) {
+    const double mean = y.mean();
+    y_mean_ = options_.center == Center::kMax ? y.maxCoeff() : mean;
+    if (n > 1) {
+      const double sd = std::sqrt((y.array() - mean).square().sum() / (n - 1));
+      if (sd > 1e-12 * std::max(1.0, std::abs(mean))) y_scale_ = sd;
+    }
+  }
+  z_ = (y.array() - y_mean_) / y_scale_;
+  Refactorize();
+}
+
+void GaussianProcess::SetHyperparameters(const Eigen::VectorXd& theta) {
+  if (theta.size() != dim_ + 2 || !theta.allFinite()) {
+    throw std::invalid_argument(fmt::format(
+        "GaussianProcess::SetHyperparameters: expected {} finite entries, got {}", dim_ + 2,
+        theta.size()));
+  }
+  theta_ = theta;
+  Refactorize();
+}
+
+void GaussianProcess::KernelMatrices(const Eigen::VectorXd& theta, Eigen::MatrixXd* K,
+                                     Eigen::ArrayXXd* G) const {
+  const int n = size();
+  const Eigen::ArrayXd inv_ell2 = (-2.0 * theta.head(dim_)).array().exp();
+  const double s2 = std::exp(theta[dim_]);
+  // In place, into the workspace: n × n temporaries would cost page faults per evaluation.
+  Eigen::ArrayXXd& r2 = ws_.r2;
+  Eigen::ArrayXXd& r = ws_.r;
+  Eigen::ArrayXXd& e = ws_.e;
+  r2.resize(n, n);
+  r2.setZero();
+  for (int i = 0; i < dim_; ++i) r2 += sqdist_[static_cast<std::size_t>(i)] * inv_ell2[i];
+  r.resize(n, n);
+  r = r2.sqrt();
+  e.resize(n, n);
+  e = (-kSqrt5 * r).exp();
+  K->resize(n, n);
+  K->array() = s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * e;
+  // ∂k/∂log ℓ_i = G ∘ (x_i − x'_i)²/ℓ_i², G = s² (5/3)(1 + √5 r) e^{−√5 r} (finite at r = 0).
+  if (G != nullptr) {
+    G->resize(n, n);
+    *G = s2 * (5.0 / 3.0) * (1.0 + kSqrt5 * r) * e;
+  }
+}
+
+bool GaussianProcess::Factorize(const Eigen::MatrixXd& K, const Eigen::VectorXd& theta,
+                                Eigen::LLT<Eigen::MatrixXd>* llt, double* jitter) const {
+  const int n = size();
+  const double s2 = std::exp(theta[dim_]);
+  const double noise = std::exp(theta[dim_ + 1]);
+  Eigen::MatrixXd& A = ws_.A;
+  A.resize(n, n);
+  for (double j = 0.0; j <= kLastJitter * s2 * 1.0000001;
+       j = j == 0.0 ? kFirstJitter * s2 : 10.0 * j) {
+    A = K;
+    A.diagonal().array() += noise + j;
+    llt->compute(A);
+    // Pivots at rounding level (coincident points, a tiny nugget) count as failures.
+    if (llt->info() == Eigen::Success &&
+        (n == 0 || llt->matrixLLT().diagonal().array().square().minCoeff() > kMinPivot * s2)) {
+      *jitter = j;
+      return true;
+    }
+  }
+  return false;
+}
+
+void GaussianProcess::Refactorize() {
+  KernelMatrices(theta_, &ws_.K, nullptr);
+  factorized_ = Factorize(ws_.K, theta_, &llt_, &jitter_);
+  if (!factorized_) {
+    throw std::runtime_error(fmt::format(
+        "GaussianProcess: the {} × {} kernel matrix is not positive definite even with jitter "
+        "{:.1e} · s²",
+        size(), size(), kLastJitter));
+  }
+  alpha_ = llt_.solve(z_);
+}
+
+double GaussianProcess::LogMarginalLikelihood(const Eigen::VectorXd& theta,
+                                              Eigen::VectorXd* gradient) const {
+  const int n = size();
+  Eigen::MatrixXd& K = ws_.K;
+  Eigen::ArrayXXd& G = ws_.G;
+  KernelMatrices(theta, &K, gradient != nullptr ? &G : nullptr);
+  Eigen::LLT<Eigen::MatrixXd>& llt = ws_.llt;
+  double jitter = 0.0;
+  if (!Factorize(K, theta, &llt, &jitter)) return -std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd alpha = llt.solve(z_);
+  const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  const double lml =
+      -0.5 * z_.dot(alpha) - 0.5 * log_det - 0.5 * n * std::log(2.0 * std::numbers::pi);
+  if (gradient == nullptr) return lml;
+
+  // W = α αᵀ − K⁻¹; ∂L/∂θ_j = ½ Σ_ab W_ab ∂K_ab/∂θ_j.
+  Eigen::MatrixXd& W = ws_.W;
+  W.setIdentity(n, n);
+  llt.solveInPlace(W);
+  W *= -1.0;
+  W.noalias() += alpha * alpha.transpose();
+  const Eigen::ArrayXd inv_ell2 = (-2.0 * theta.head(dim_)).array().exp();
+  gradient->resize(dim_ + 2);
+  for (int i = 0; i < dim_; ++i) {
+    (*gradient)[i] =
+        0.5 * inv_ell2[i] * (W.array() * G * sqdist_[static_cast<std::size_t>(i)]).sum();
+  }
+  (*gradient)[dim_] = 0.5 * (W.array() * K.array()).sum();                 // ∂K/∂log s² = K_f
+  (*gradient)[dim_ + 1] = 0.5 * std::exp(theta[dim_ + 1]) * W.trace();  // ∂K/∂log σ² = σ² I
+  return lml;
+}
+
+double GaussianProcess::FitHyperparameters(Random& rng) {
+  return FitHyperparameters(rng, options_.fit_starts);
+}
+
+double GaussianProcess::FitHyperparameters(Random& rng, int random_starts) {
+  const Eigen::VectorXd lo = LowerBounds(), hi = UpperBounds();
+  const int free = options_.learn_noise ? dim_ + 2 : dim_ + 1;
+
+  // The previous fit (a warm start: over successive fits the random starts accumulate), or the
+  // default before the first; then the random starts.
+  std::vector<Eigen::VectorXd> starts;
+  starts.push_back(fitted_ ? theta_ : DefaultHyperparameters());
+  for (int s = 0; s < random_starts; ++s) {
+    Eigen::VectorXd t(dim_ + 2);
+    for (int i = 0; i < dim_ + 2; ++i) t[i] = lo[i] + (hi[i] - lo[i]) * rng.Uniform();
+    starts.push_back(t);
+  }
+
+  FitObjective objective;
+  objective.gp = this;
+  objective.free = free;
+  nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(free));
+  opt.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + free));
+  opt.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + free));
+  opt.set_min_objective(FitThunk, &objective);
+  opt.set_maxeval(options_.fit_max_evaluations);
+  opt.set_ftol_rel(1e-9);
+  opt.set_xtol_rel(1e-7);
+  for (Eigen::VectorXd start : starts) {
+    start = start.cwiseMax(lo).cwiseMin(hi);
+    if (!options_.learn_noise) start[dim_ + 1] = std::log(options_.noise_variance);
+    objective.theta = start;
+    std::vector<double> x(start.data(), start.data() + free);
+    double f = 0.0;
+    try {
+      opt.optimize(x, f);
+    } catch (const std::exception&) {
+      // Roundoff-limited or a failed line search: the best point seen is kept.
+    }
+  }
+  last_fit_evaluations_ = objective.evaluations;
+  if (objective.best_theta.size() == dim_ + 2) {
+    SetHyperparameters(objective.best_theta);
+    fitted_ = true;
+  }
+  return -objective.best_value;
+}
+
+void GaussianProcess::Predict(const Eigen::VectorXd& x, double* mean, double* variance,
+                              Eigen::VectorXd* mean_gradient,
+                              Eigen::VectorXd* variance_gradient) const {
+  const int n = size();
+  const Eigen::ArrayXd inv_ell2 = (-2.0 * theta_.head(dim_)).array().exp();
+  const double s2 = std::exp(theta_[dim_]);
+  const bool gradients = mean_gradient != nullptr || variance_gradient != nullptr;
+  const Eigen::ArrayXXd D = (-X_).colwise() + x;  // dim × n: x − X_b
+  const Eigen::ArrayXd r2 = (D.square().colwise() * inv_ell2).colwise().sum().transpose();
+  const Eigen::ArrayXd r = r2.sqrt();
+  const Eigen::ArrayXd e = (-kSqrt5 * r).exp();
+  const Eigen::VectorXd k = (s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * e).matrix();
+  const double mean_z = n > 0 ? k.dot(alpha_) : 0.0;
+  Eigen::VectorXd v = k;
+  if (n > 0) llt_.matrixL().solveInPlace(v);
+  const double var_z = std::max(s2 - v.squaredNorm(), 0.0);
+  *mean = y_mean_ + y_scale_ * mean_z;
+  *variance = y_scale_ * y_scale_ * var_z;
+  if (!gradients) return;
+  // ∂k(x, X_b)/∂x = −(5/3) s² (1 + √5 r) e^{−√5 r} (x − X_b)/ℓ².
+  const Eigen::ArrayXd g = -(5.0 / 3.0) * s2 * (1.0 + kSqrt5 * r) * e;
+  const Eigen::MatrixXd dk = ((D.colwise() * inv_ell2).rowwise() * g.transpose()).matrix();
+  if (mean_gradient != nullptr) {
+    *mean_gradient = n > 0 ? Eigen::VectorXd(y_scale_ * (dk * alpha_))
+                           : Eigen::VectorXd::Zero(dim_);
+  }
+  if (variance_gradient != nullptr) {
+    if (n > 0 && var_z > 0) {
+      llt_.matrixU().solveInPlace(v);  // K⁻¹ k
+      *variance_gradient = -2.0 * y_scale_ * y_scale_ * (dk * v);
+    } else {
+      variance_gradient->setZero(dim_);
+    }
+  }
+}
+
+void GaussianProcess::PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* mean,
+                                   Eigen::VectorXd* variance) const {
+  const int n = size();
+  const Eigen::Index m = U.cols();
+  const Eigen::ArrayXd inv_ell2 = (-2.0 * theta_.head(dim_)).array().exp();
+  const double s2 = std::exp(theta_[dim_]);
+  mean->resize(m);
+  variance->resize(m);
+  if (n == 0) {
+    mean->setConstant(y_mean_);
+    variance->setConstant(y_scale_ * y_scale_ * s2);
+    return;
+  }
+  // In blocks of columns, so the n × block temporaries stay small (and in cache).
+  constexpr Eigen::Index kBlock = 64;
+  Eigen::ArrayXXd r2(n, kBlock);
+  Eigen::MatrixXd Ks(n, kBlock);
+  for (Eigen::Index c0 = 0; c0 < m; c0 += kBlock) {
+    const Eigen::Index b = std::min(kBlock, m - c0);
+    r2.resize(n, b);
+    r2.setZero();
+    for (int i = 0; i < dim_; ++i) {
+      for (Eigen::Index c = 0; c < b; ++c) {
+        r2.col(c) += (X_.row(i).transpose().array() - U(i, c0 + c)).square() * inv_ell2[i];
+      }
+    }
+    Ks.resize(n, b);
+    Ks.array() = r2.sqrt();  // r
+    Ks.array() = s2 * (1.0 + kSqrt5 * Ks.array() + (5.0 / 3.0) * r2) * (-kSqrt5 * Ks.array()).exp();
+    mean->segment(c0, b) = (y_mean_ + y_scale_ * (Ks.transpose() * alpha_).array()).matrix();
+    llt_.matrixL().solveInPlace(Ks);
+    variance->segment(c0, b) =
+        (y_scale_ * y_scale_ * (s2 - Ks.colwise().squaredNorm().transpose().array()).max(0.0))
+            .matrix();
+  }
+}
+
+}  // namespace tunebench

@@ -1,0 +1,457 @@
+#include "tuners/pagmo/pagmo_tuner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+#include <pagmo/algorithms/cmaes.hpp>
+#include <pagmo/algorithms/pso.hpp>
+#include <pagmo/algorithms/sade.hpp>
+#include <pagmo/algorithms/xnes.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
+#include <pagmo/types.hpp>
+
+#include "lib/core/random.h"
+
+namespace tunebench {
+namespace {
+
+// Streams of StreamSeed(seed, ·): the initial population and IPOP means, and pagmo's own seeds
+// (one per restart). Other tuners use other streams.
+constexpr std::uint64_t kStartStream = 0x5041'474d;      // "PAGM"
+constexpr std::uint64_t kAlgorithmStream = 0x5041'4741;  // "PAGA" + restart
+constexpr double kPenaltyBeforeFiniteJ = 1e10;           // as in NloptTuner
+constexpr double kPenaltyFactor = 10.0;
+constexpr double kBoundaryWeight = 100.0;  // × ‖(x − Π x)/width‖²
+
+// pagmo's constriction-PSO defaults (Clerc & Kennedy 2002), pagmo's variant 5.
+constexpr double kPsoOmega = 0.7298;
+constexpr double kPsoEta = 2.05;
+constexpr double kPsoMaxVelocity = 0.5;
+constexpr unsigned kPsoVariant = 5u;
+constexpr unsigned kPsoNeighbours = 4u;
+constexpr unsigned kSadeVariant = 2u;  // DE/rand/1/exp, pagmo's default
+
+// Thrown out of pagmo's evolve() by the fitness callback and caught in DoTune. Not derived from
+// std::exception, so nothing on the way can take it for an error.
+struct Stop {
+  StopReason reason;
+};
+
+bool DistributionBased(PagmoTuner::Algorithm a) {
+  return a == PagmoTuner::Algorithm::kCmaes || a == PagmoTuner::Algorithm::kXnes;
+}
+
+std::string DisplayName(PagmoTuner::Algorithm a) {
+  switch (a) {
+    case PagmoTuner::Algorithm::kCmaes: return "CMA-ES";
+    case PagmoTuner::Algorithm::kXnes: return "xNES";
+    case PagmoTuner::Algorithm::kSade: return "SADE";
+    case PagmoTuner::Algorithm::kPso: return "PSO";
+  }
+  return "?";
+}
+
+// One DoTune's state: the one place where a pagmo evaluation becomes a counted experiment, and
+// where generations are counted and reported.
+class Run {
+ public:
+  Problem* problem = nullptr;
+  const TuneOptions* options = nullptr;
+  std::function<bool(const IterationInfo&)> report;  // Tuner::ReportIteration bound to this run
+  bool log = true;
+  GainVector lo, hi, width;  // search box
+  GainVector rho0, x0;  // ρ0 and its search coordinates (x0 is run at ρ0 exactly)
+  double xtol = 0.0, ftol = 0.0;
+
+  int iteration = 0;       // the generation being filled (0 = the initial population)
+  int per_generation = 1;  // evaluations that complete it
+  int in_generation = 0;   // evaluations so far in it
+  bool test_convergence = false;
+
+  // Prepares the next block of evaluations (the population size may change at a restart).
+  void Begin(int evaluations, bool convergence) {
+    per_generation = evaluations;
+    test_convergence = convergence;
+  }
+
+  double Evaluate(const pagmo::vector_double& xv) {
+    const int n = static_cast<int>(lo.size());
+    GainVector x(n);
+    for (int i = 0; i < n; ++i) x[i] = xv[static_cast<std::size_t>(i)];
+    if (!x.allFinite()) {
+      throw std::runtime_error("pagmo proposed a non-finite point (its search distribution "
+                               "degenerated)");
+    }
+    const GainVector xp = x.cwiseMax(lo).cwiseMin(hi);
+    const GainVector rho = xp == x0 ? rho0 : problem->box().FromSearch(xp, log);
+    if (!problem->Run(rho, &trace_)) throw Stop{StopReason::kBudget};
+    ++in_generation;
+    const double J = problem->Cost(trace_);
+    double value;
+    if (std::isfinite(J)) {
+      worst_finite_J_ = std::max(worst_finite_J_, J);
+      if (J < best_J_) {
+        best_J_ = J;
+        best_rho_ = rho;
+        best_parts_ = problem->Parts(trace_);
+      }
+      value = J;
+    } else {
+      value = Penalty();
+    }
+    const double d2 = (x - xp).cwiseQuotient(width).squaredNorm();
+    if (d2 > 0) {
+      value += (std::abs(value) + std::numeric_limits<double>::min()) * kBoundaryWeight * d2;
+    }
+    gen_x_.push_back(x);
+    gen_f_.push_back(value);
+    if (in_generation == per_generation) EndGeneration();
+    return value;
+  }
+
+  // Reports the generation being filled (the best point so far) without the stop tests: for a
+  // generation cut short by the budget.
+  void ReportPartial() {
+    if (in_generation > 0) Report();
+  }
+
+  bool has_best() const { return std::isfinite(best_J_); }
+  const GainVector& best_rho() const { return best_rho_; }
+
+ private:
+  double Penalty() const {
+    if (!std::isfinite(worst_finite_J_)) return kPenaltyBeforeFiniteJ;
+    return kPenaltyFactor * std::max(worst_finite_J_, 0.0) + std::numeric_limits<double>::min();
+  }
+
+  bool Report() {
+    IterationInfo info;
+    info.iteration = iteration;
+    info.experiments = problem->experiments_used();
+    if (has_best()) {
+      info.rho = best_rho_;
+      info.J = best_J_;
+      info.parts = best_parts_;
+    } else {  // every experiment so far failed
+      info.rho = rho0;
+      info.J = std::numeric_limits<double>::infinity();
+      info.parts = {info.J, info.J};
+    }
+    if (reported_) info.step = info.rho - last_rho_;
+    last_rho_ = info.rho;
+    reported_ = true;
+    return report(info);
+  }
+
+  // Sample spread of this generation ≤ xtol in every coordinate, or its value spread ≤ ftol ·
+  // |best value|; needs two samples.
+  bool Converged() const {
+    if (!test_convergence || gen_x_.size() < 2) return false;
+    const auto best = static_cast<std::size_t>(
+        std::min_element(gen_f_.begin(), gen_f_.end()) - gen_f_.begin());
+    double dx = 0.0;
+    for (const GainVector& x : gen_x_) dx = std::max(dx, (x - gen_x_[best]).cwiseAbs().maxCoeff());
+    const double f_min = gen_f_[best];
+    const double f_max = *std::max_element(gen_f_.begin(), gen_f_.end());
+    return (xtol > 0 && dx <= xtol) || (ftol > 0 && f_max - f_min <= ftol * std::abs(f_min));
+  }
+
+  void EndGeneration() {
+    const bool stop = Report();
+    const bool converged = Converged();
+    const int done = iteration++;
+    in_generation = 0;
+    gen_x_.clear();
+    gen_f_.clear();
+    if (stop) throw Stop{StopReason::kCallback};
+    if (done >= options->max_iterations) throw Stop{StopReason::kIterations};
+    if (converged) throw Stop{StopReason::kConverged};
+  }
+
+  Trace trace_;
+  double worst_finite_J_ = -std::numeric_limits<double>::infinity();
+  double best_J_ = std::numeric_limits<double>::infinity();
+  GainVector best_rho_;
+  CostParts best_parts_;
+  GainVector last_rho_;
+  bool reported_ = false;
+  std::vector<GainVector> gen_x_;
+  std::vector<double> gen_f_;
+};
+
+// pagmo's user-defined problem: every fitness call is one experiment through Run. Copies (pagmo
+// copies problems into populations) share the Run.
+struct Udp {
+  Run* run = nullptr;
+  pagmo::vector_double lb, ub;
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const { return {run->Evaluate(x)}; }
+  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const { return {lb, ub}; }
+  std::string get_name() const { return "tunebench Problem"; }
+};
+
+pagmo::vector_double ToPagmo(const GainVector& x) {
+  return pagmo::vector_double(x.data(), x.data() + x.size());
+}
+
+unsigned AlgorithmSeed(std::uint64_t seed, int restart) {
+  return static_cast<unsigned>(
+      StreamSeed(seed, kAlgorithmStream + static_cast<std::uint64_t>(restart)) >> 32);
+}
+
+// Enough generations to spend what is left; the budget (or a stop) ends the run first.
+unsigned Generations(int experiments_left, int population) {
+  return static_cast<unsigned>(std::min(experiments_left / population + 2, 1'000'000'000));
+}
+
+}  // namespace
+
+const std::vector<std::pair<std::string, PagmoTuner::Algorithm>>& PagmoTuner::Algorithms() {
+  static const std::vector<std::pair<std::string, Algorithm>> algorithms = {
+      {"pagmo-cmaes", Algorithm::kCmaes},
+      {"pagmo-xnes", Algorithm::kXnes},
+      {"pagmo-sade", Algorithm::kSade},
+      {"pagmo-pso", Algorithm::kPso},
+  };
+  return algorithms;
+}
+
+std::optional<PagmoTuner::Algorithm> PagmoTuner::AlgorithmFromName(const std::string& name) {
+  for (const auto& [n, a] : Algorithms()) {
+    if (n == name) return a;
+  }
+  return std::nullopt;
+}
+
+std::string PagmoTuner::NameOf(Algorithm algorithm) {
+  for (const auto& [n, a] : Algorithms()) {
+    if (a == algorithm) return n;
+  }
+  return "pagmo-?";
+}
+
+int PagmoTuner::DefaultPopulationSize(Algorithm algorithm, int n) {
+  const int hansen = 4 + static_cast<int>(std::floor(3.0 * std::log(static_cast<double>(n))));
+  switch (algorithm) {
+    case Algorithm::kCmaes: return std::max(hansen, MinimumPopulationSize(algorithm));
+    case Algorithm::kXnes: return std::max(hansen, MinimumPopulationSize(algorithm));
+    case Algorithm::kSade: return std::max(10, 5 * n);
+    case Algorithm::kPso: return std::max(10, 5 * n);
+  }
+  return 10;
+}
+
+int PagmoTuner::MinimumPopulationSize(Algorithm algorithm) {
+  switch (algorithm) {
+    case Algorithm::kCmaes: return 5;  // pagmo::cmaes throws below
+    case Algorithm::kXnes: return 4;   // pagmo::xnes throws below
+    case Algorithm::kSade: return 7;   // pagmo::sade draws 7 distinct individuals
+    case Algorithm::kPso: return 4;    // the lbest ring of 4 neighbours needs them
+  }
+  return 1;
+}
+
+bool PagmoTuner::Options::IsValid(std::string* error) const {
+  auto bad = [error](const char* key, const std::string& value, const std::string& expected) {
+    *error = fmt::format("tuner.pagmo.{} = {} is invalid: expected {}", key, value, expected);
+    return false;
+  };
+  const int minimum = MinimumPopulationSize(algorithm);
+  if (population_size != 0 && population_size < minimum) {
+    return bad("population_size", std::to_string(population_size),
+               fmt::format("0 (the algorithm's rule) or >= {} for {}", minimum, NameOf(algorithm)));
+  }
+  if (!(std::isfinite(sigma0) && sigma0 > 0 && sigma0 <= 1)) {
+    return bad("sigma0", fmt::format("{}", sigma0), "a number in (0, 1]");
+  }
+  if (max_restarts < 0) return bad("max_restarts", std::to_string(max_restarts), "an integer >= 0");
+  if (!(std::isfinite(xtol) && xtol >= 0)) {
+    return bad("xtol", fmt::format("{}", xtol), "a finite number >= 0");
+  }
+  if (!(std::isfinite(ftol) && ftol >= 0)) {
+    return bad("ftol", fmt::format("{}", ftol), "a finite number >= 0");
+  }
+  return true;
+}
+
+PagmoTuner::PagmoTuner(const Options& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+std::string PagmoTuner::name() const { return NameOf(options_.algorithm); }
+
+void PagmoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                        TuneSummary* summary) {
+  const Algorithm algorithm = options_.algorithm;
+  const GainBox& box = problem.box();
+  const int n = box.size();
+  const bool log = options_.log_gains;
+
+  Run run;
+  run.problem = &problem;
+  run.options = &options;
+  run.report = [&](const IterationInfo& info) { return ReportIteration(options, info, summary); };
+  run.log = log;
+  run.lo = box.SearchLower(log);
+  run.hi = box.SearchUpper(log);
+  run.width = run.hi - run.lo;
+  run.rho0 = rho0;
+  run.xtol = options_.xtol;
+  run.ftol = options_.ftol;
+  const GainVector x0 = box.ToSearch(rho0, log).cwiseMax(run.lo).cwiseMin(run.hi);
+  run.x0 = x0;
+
+  Udp udp;
+  udp.run = &run;
+  udp.lb = ToPagmo(run.lo);
+  udp.ub = ToPagmo(run.hi);
+  const pagmo::problem prob(udp);
+
+  Random rng(StreamSeed(options.seed, kStartStream));
+  auto uniform_point = [&]() {
+    GainVector x(n);
+    for (int i = 0; i < n; ++i) x[i] = run.lo[i] + run.width[i] * rng.Uniform();
+    return x;
+  };
+
+  int population = options_.population_size > 0 ? options_.population_size
+                                                : DefaultPopulationSize(algorithm, n);
+  int restarts = 0;
+  StopReason reason = StopReason::kFailure;
+  std::string message;
+  const std::string display = DisplayName(algorithm);
+  auto restart_note = [&]() {
+    return DistributionBased(algorithm)
+               ? fmt::format(" ({} IPOP restart{}, population {})", restarts,
+                             restarts == 1 ? "" : "s", population)
+               : std::string();
+  };
+
+  try {
+    if (DistributionBased(algorithm)) {
+      // Iteration 0: ρ0, the first distribution's mean.
+      run.Begin(1, false);
+      GainVector mean = x0;
+      double mean_value = run.Evaluate(ToPagmo(x0));
+      for (;;) {
+        // pagmo centres CMA-ES and xNES on the population's best individual: the mean, with
+        // placeholders (never evaluated, overwritten by the first generation) filling the rest.
+        pagmo::population pop(prob, 0u, AlgorithmSeed(options.seed, restarts));
+        pop.push_back(ToPagmo(mean), {mean_value});
+        for (int i = 1; i < population; ++i) {
+          pop.push_back(ToPagmo(mean), {std::numeric_limits<double>::max()});
+        }
+        run.Begin(population, true);
+        const unsigned generations = Generations(problem.experiments_left(), population);
+        const unsigned seed = AlgorithmSeed(options.seed, restarts);
+        try {
+          // ftol = xtol = 0 switch pagmo's own exit tests off: Run's convergence test decides.
+          if (algorithm == Algorithm::kCmaes) {
+            const pagmo::cmaes uda(generations, -1, -1, -1, -1, options_.sigma0, 0.0, 0.0,
+                                   /*memory=*/false, /*force_bounds=*/false, seed);
+            uda.evolve(pop);
+          } else {
+            const pagmo::xnes uda(generations, -1, -1, -1, options_.sigma0, 0.0, 0.0,
+                                  /*memory=*/false, /*force_bounds=*/false, seed);
+            uda.evolve(pop);
+          }
+          reason = StopReason::kConverged;
+          message = fmt::format("pagmo {} ended its {} generations{}", display, generations,
+                                restart_note());
+          break;
+        } catch (const Stop& stop) {
+          if (stop.reason != StopReason::kConverged) throw;
+          if (restarts < options_.max_restarts && problem.experiments_left() > 0) {
+            ++restarts;
+            // IPOP doubles the population when a generation of the doubled one fits in what is
+            // left; otherwise the restart keeps the size and the budget ends it.
+            if (problem.experiments_left() >= 2 * population) population *= 2;
+            mean = uniform_point();  // a new start anywhere in the box
+            mean_value = std::numeric_limits<double>::lowest();  // placeholder: the best
+            continue;
+          }
+          reason = StopReason::kConverged;
+          message = fmt::format(
+              "pagmo {} converged at generation {} (samples within xtol = {} or ftol = {}){}; "
+              "max_restarts = {} reached",
+              display, run.iteration - 1, options_.xtol, options_.ftol, restart_note(),
+              options_.max_restarts);
+          break;
+        }
+      }
+    } else {
+      // Iteration 0: the initial population, ρ0 and uniform points, every one an experiment.
+      pagmo::population pop(prob, 0u, AlgorithmSeed(options.seed, 0));
+      run.Begin(population, false);
+      pop.push_back(ToPagmo(x0));
+      for (int i = 1; i < population; ++i) pop.push_back(ToPagmo(uniform_point()));
+      const unsigned generations = Generations(problem.experiments_left(), population);
+      const unsigned seed = AlgorithmSeed(options.seed, 0);
+      if (algorithm == Algorithm::kSade) {
+        const unsigned adaptation = options_.sade_adaptation == SadeAdaptation::kJde ? 1u : 2u;
+        const pagmo::sade uda(generations, kSadeVariant, adaptation, 0.0, 0.0, /*memory=*/false,
+                              seed);
+        uda.evolve(pop);
+      } else {
+        unsigned topology = 2u;
+        switch (options_.pso_topology) {
+          case PsoTopology::kGbest: topology = 1u; break;
+          case PsoTopology::kLbest: topology = 2u; break;
+          case PsoTopology::kVonNeumann: topology = 3u; break;
+          case PsoTopology::kAdaptiveRandom: topology = 4u; break;
+        }
+        const pagmo::pso uda(generations, kPsoOmega, kPsoEta, kPsoEta, kPsoMaxVelocity,
+                             kPsoVariant, topology, kPsoNeighbours, /*memory=*/false, seed);
+        uda.evolve(pop);
+      }
+      reason = StopReason::kConverged;
+      message = fmt::format("pagmo {} ended its {} generations", display, generations);
+    }
+  } catch (const Stop& stop) {
+    reason = stop.reason;
+    switch (stop.reason) {
+      case StopReason::kBudget:
+        if (run.iteration == 0 && population > 1 && !DistributionBased(algorithm)) {
+          message = fmt::format(
+              "the budget of {} experiments is spent before the initial population of {} was "
+              "complete ({} evaluated); a smaller tuner.pagmo.population_size fits it",
+              problem.budget(), population, run.in_generation);
+        } else {
+          message = fmt::format("the budget of {} experiments is spent in generation {} ({} of "
+                                "{} individuals evaluated){}",
+                                problem.budget(), run.iteration, run.in_generation,
+                                run.per_generation, restart_note());
+        }
+        run.ReportPartial();
+        break;
+      case StopReason::kCallback:
+        message = fmt::format("a callback stopped the run at generation {}", run.iteration - 1);
+        break;
+      case StopReason::kIterations:
+        message = fmt::format("reached max_iterations = {} generations{}", options.max_iterations,
+                              restart_note());
+        break;
+      default:
+        message = fmt::format("pagmo {} stopped ({})", display, ToString(stop.reason));
+        break;
+    }
+  } catch (const std::exception& e) {
+    reason = StopReason::kFailure;
+    message = fmt::format("pagmo {} failed in generation {}: {}", display, run.iteration, e.what());
+  }
+
+  summary->reason = reason;
+  summary->message = message;
+  summary->final_rho = run.has_best() ? run.best_rho() : rho0;
+}
+
+}  // namespace tunebench
