@@ -13,6 +13,15 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(TUNEBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUNEBENCH_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer (with float-cast-overflow), for a separate build
+# folder; not part of the default test command. scripts/sanitize.sh configures, builds and tests:
+#   cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTUNEBENCH_SANITIZE=ON
+option(TUNEBENCH_SANITIZE "Build with -fsanitize=address,undefined,float-cast-overflow" OFF)
+if(TUNEBENCH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED)           # header-only: Odeint
@@ -41,4 +50,9 @@ if(TUNEBENCH_BUILD_TESTS)
   # The program end to end: help, outputs, and bad input that writes nothing.
   add_test(NAME cli_end_to_end
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/cli_test.sh $<TARGET_FILE:tunebench>)
+  # A single-node Slurm cluster on 127.0.0.1 runs scripts/slurm_sweep.sh; skipped (exit 77) when
+  # Slurm and munge are not installed.
+  add_test(NAME slurm_cluster
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm_test.sh $<TARGET_FILE:tunebench>)
+  set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 endif()

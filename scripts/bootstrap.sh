@@ -13,6 +13,8 @@ PACKAGES=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libtbb-dev
   python3 python3-matplotlib python3-pandas
   libpagmo-dev
+  # tests/slurm_test.sh starts its own single-node cluster from these (no system service is used)
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()
@@ -29,7 +31,9 @@ fi
 
 BUILD_DIR="${TUNEBENCH_BUILD_DIR:-build}"
 if [ ! -f "$BUILD_DIR/CMakeCache.txt" ]; then
-  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
+  # TUNEBENCH_CONFIGURE_ARGS: extra cmake arguments for a new build folder (scripts/sanitize.sh).
+  read -r -a extra <<< "${TUNEBENCH_CONFIGURE_ARGS:-}"
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release "${extra[@]}"
 fi
 JOBS="${TUNEBENCH_JOBS:-$(nproc)}"
 if (($#)); then

@@ -253,5 +253,132 @@ if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
   check "compare-controllers labels the user's gains as theirs" grep -q "| your gains, ρ = \[40.32, 1.2\]" "$WORK/cc/COMPARISON.md"
 fi
 
+# ------------------------------------------------------------------------------ hardening
+# 1. No shell: the output folder reaches the plotting script as one argument.
+if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
+  for name in "o/x'; touch INJECTED; echo '" "sp ace \$(touch INJECTED);semi\`touch INJECTED\` ünï ☃"; do
+    (cd "$WORK" && "$BIN" landscape --points 3 --out "$WORK/$name" > /dev/null 2>&1)
+    check "landscape --out '$name': exits 0" test $? -eq 0
+    check "landscape --out '$name': figure drawn in that folder" test -s "$WORK/$name/landscape.png"
+  done
+  check "no command ran from a folder name" test -z "$(find "$WORK" -name INJECTED)"
+fi
+
+# 2. Only regular files are replaced; unwritable outputs are exit 2 with the path.
+mkfifo "$WORK/fifo.csv"
+"$BIN" simulate --out "$WORK/fifo.csv" > /dev/null 2> "$WORK/err.txt"
+check "simulate --out FIFO: exit 2" test $? -eq 2
+check "simulate --out FIFO: names the path" grep -q "fifo.csv" "$WORK/err.txt"
+check "simulate --out FIFO: still a FIFO" test -p "$WORK/fifo.csv"
+mkdir "$WORK/afolder"
+"$BIN" simulate --out "$WORK/afolder" > /dev/null 2> "$WORK/err.txt"
+check "simulate --out folder: exit 2" test $? -eq 2
+check "simulate --out folder: still an empty folder" test -z "$(ls -A "$WORK/afolder")"
+printf 'x' > "$WORK/plainfile"
+"$BIN" sweep "$WORK/study.toml" --out "$WORK/plainfile" > /dev/null 2> "$WORK/err.txt"
+check "sweep --out a file: exit 2" test $? -eq 2
+check "sweep --out a file: names the path and the reason" grep -q "plainfile' is a regular file, not a folder" "$WORK/err.txt"
+"$BIN" tune --tuner random --budget 2 --out "$WORK/plainfile/run" > /dev/null 2> "$WORK/err.txt"
+check "tune --out below a file: exit 2" test $? -eq 2
+check "tune --out below a file: names it" grep -q "plainfile" "$WORK/err.txt"
+"$BIN" merge "$WORK/sw1" --out "$WORK/plainfile" > /dev/null 2> "$WORK/err.txt"
+check "merge --out a file: exit 2" test $? -eq 2
+# A second sweep of the same shard into the same folder fails at once (or waits with --wait).
+mkdir -p "$WORK/swl/.locks"
+( exec 9> "$WORK/swl/.locks/shard-0-of-1.lock" && flock 9 && exec sleep 60 ) > /dev/null 2>&1 &
+holder=$!
+sleep 0.3
+start=$(date +%s)
+"$BIN" sweep "$WORK/study.toml" --out "$WORK/swl" > /dev/null 2> "$WORK/err.txt"
+check "locked sweep folder: exit 2" test $? -eq 2
+check "locked sweep folder: fails at once" test $(($(date +%s) - start)) -lt 5
+check "locked sweep folder: says who holds it" grep -q "is in use by another tunebench process" "$WORK/err.txt"
+kill "$holder"; wait "$holder" 2> /dev/null
+
+# 3. Bounded inputs.
+"$BIN" simulate --config /dev/zero > /dev/null 2> "$WORK/err.txt"
+check "--config /dev/zero: exit 2" test $? -eq 2
+check "--config /dev/zero: not a regular file" grep -q "not a regular file" "$WORK/err.txt"
+printf '[scenario]\nperiod = 1e9\n' > "$WORK/long.toml"
+"$BIN" simulate --config "$WORK/long.toml" > /dev/null 2> "$WORK/err.txt"
+check "period = 1e9: exit 2" test $? -eq 2
+check "period = 1e9: the limit is named" grep -q "floor(period / sample_time) <= 10000000" "$WORK/err.txt"
+{
+  echo 'name = "huge"'
+  vals=$(seq -s, 1 1000)
+  for k in tuner.ift.step_a tuner.ift.step_p cost.calibration_target; do
+    printf '[[axes]]\nkey = "%s"\nvalues = [%s]\n' "$k" "$vals"
+  done
+} > "$WORK/huge.toml"
+start=$(date +%s)
+"$BIN" sweep "$WORK/huge.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
+check "10^9-run study --dry-run: exit 2" test $? -eq 2
+check "10^9-run study --dry-run: reports its size" grep -q "has 1000000000 runs" "$WORK/err.txt"
+check "10^9-run study --dry-run: at once" test $(($(date +%s) - start)) -lt 5
+
+# 4. Messages: readable ranges, strict shards and Slurm variables, typed study files.
+"$BIN" landscape --threads -1 > /dev/null 2> "$WORK/err.txt"
+check "--threads -1: exit 2" test $? -eq 2
+check "--threads -1: says must be >= 0" grep -q "must be a finite number >= 0" "$WORK/err.txt"
+check "--threads -1: no 309-digit maximum" test -z "$(grep -E '[0-9]{30}' "$WORK/err.txt")"
+"$BIN" sweep "$WORK/study.toml" --threads -1 --dry-run > /dev/null 2> "$WORK/err.txt"
+check "sweep --threads -1: readable" grep -q "must be an integer in \[0, 4096\]" "$WORK/err.txt"
+for s in "1/2x" "1.5/3" "" "3/3" "-1/2"; do
+  "$BIN" sweep "$WORK/study.toml" --dry-run --shard "$s" > /dev/null 2> "$WORK/err.txt"
+  check "--shard '$s': exit 2" test $? -eq 2
+  check "--shard '$s': named" grep -q -- "--shard = \"$s\" is invalid" "$WORK/err.txt"
+done
+SLURM_ARRAY_TASK_ID=abc SLURM_ARRAY_TASK_COUNT=3 "$BIN" sweep "$WORK/study.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
+check "SLURM_ARRAY_TASK_ID=abc: exit 2, not shard 0" test $? -eq 2
+check "SLURM_ARRAY_TASK_ID=abc: named" grep -q 'SLURM_ARRAY_TASK_ID = "abc" is invalid' "$WORK/err.txt"
+SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_TASK_COUNT=3 SLURM_ARRAY_TASK_MIN=x "$BIN" sweep "$WORK/study.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
+check "SLURM_ARRAY_TASK_MIN=x: exit 2" test $? -eq 2
+SLURM_ARRAY_TASK_ID=2 SLURM_ARRAY_TASK_COUNT=3 SLURM_ARRAY_TASK_MIN=1 "$BIN" sweep "$WORK/study.toml" --dry-run > "$WORK/slurm_min.txt"
+check "SLURM_ARRAY_TASK_MIN shifts the shard" grep -q "shard 1/3" "$WORK/slurm_min.txt"
+badstudy() {  # badstudy NAME TOML EXPECTED
+  printf '%b' "$2" > "$WORK/typed.toml"
+  "$BIN" sweep "$WORK/typed.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
+  local rc=$?
+  check "study $1: exit 2" test $rc -eq 2
+  check "study $1: message names '$3'" grep -q -- "$3" "$WORK/err.txt"
+}
+badstudy 'repetitions = "2"' 'repetitions = "2"\n' "study key 'repetitions' = \"2\" is a string"
+badstudy 'name = 5' 'name = 5\n' "study key 'name' = 5 is an integer"
+badstudy '[axes] as a table' '[axes]\nkey = "tuner.kind"\nvalues = ["random"]\n' "\[\[axes\]\]"
+printf '[cost]\nlambda = 1e308\n' > "$WORK/lambda.toml"
+"$BIN" simulate --config "$WORK/lambda.toml" > /dev/null 2> "$WORK/err.txt"
+check "lambda = 1e308: exit 2" test $? -eq 2
+check "lambda = 1e308: named with its limit" grep -q "cost.lambda' = 1e+308 is invalid" "$WORK/err.txt"
+
+# 5. merge on damaged runs: exit 3 naming run and file, nothing written; resume redoes them.
+cp -r "$WORK/sw1" "$WORK/swd"
+rm -f "$WORK/swd"/*.csv.tmp.* "$WORK/swd/runs.csv" "$WORK/swd/experiments.csv" "$WORK/swd/iterations.csv"
+cp "$WORK/sw1/study_runs.csv" "$WORK/swd/"
+victim=$(ls "$WORK/swd/runs" | head -1)
+truncate -s 10 "$WORK/swd/runs/$victim/experiments.csv"
+"$BIN" merge "$WORK/swd" > /dev/null 2> "$WORK/err.txt"
+check "merge of a truncated run: exit 3" test $? -eq 3
+check "merge of a truncated run: names run and file" grep -q "run $victim .*experiments.csv: 10 bytes" "$WORK/err.txt"
+check "merge of a truncated run: nothing written" test ! -e "$WORK/swd/runs.csv"
+"$BIN" rerun "$WORK/swd/runs/$victim" > /dev/null 2> "$WORK/err.txt"
+check "rerun of a truncated run: exit 3" test $? -eq 3
+victim2=$(ls "$WORK/swd/runs" | sed -n 2p)
+printf '{"status": "complete", "run_id": "%s", "result": {"best_gains": [1]}}' "$victim2" > "$WORK/swd/runs/$victim2/manifest.json"
+victim3=$(ls "$WORK/swd/runs" | sed -n 3p)
+rm -r "$WORK/swd/runs/$victim3"
+"$BIN" merge "$WORK/swd" > /dev/null 2> "$WORK/err.txt"
+check "merge: a manifest with missing fields is named" grep -q "run $victim2 .*manifest.json: field" "$WORK/err.txt"
+check "merge: a deleted run folder is named" grep -q "run $victim3: listed in study_runs.csv but has no folder" "$WORK/err.txt"
+"$BIN" merge "$WORK/swd" --skip-damaged > /dev/null 2> "$WORK/err.txt"
+check "merge --skip-damaged: exit 0" test $? -eq 0
+check "merge --skip-damaged: merges the rest" test "$(tail -n +2 "$WORK/swd/runs.csv" | wc -l)" -eq 3
+"$BIN" sweep "$WORK/study.toml" --out "$WORK/swd" > "$WORK/resume.txt" 2> "$WORK/resume.err"
+check "resume re-runs the damaged runs" grep -q "3 already complete, 3 run, 0 failed" "$WORK/resume.txt"
+check "resume says which were damaged" grep -q "is damaged and is run again" "$WORK/resume.err"
+"$BIN" merge "$WORK/swd" > /dev/null
+for f in experiments.csv iterations.csv runs.csv; do
+  check "after resume, merged $f identical to the undamaged sweep" cmp -s "$WORK/swd/$f" "$WORK/sw1/$f"
+done
+
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

@@ -1,6 +1,8 @@
 // `tunebench tune`, `sweep`, `merge` and `rerun`: tuning runs one at a time or by the hundred.
+#include <charconv>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -9,31 +11,43 @@
 #include <fmt/ranges.h>
 
 #include "experiments/commands/commands.h"
+#include "experiments/io/atomic_file.h"
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
 
 namespace tunebench {
 namespace {
 
-// "K/N", or the Slurm job-array variables when --shard is not given.
-void ResolveShard(const std::string& text, int* shard, int* num_shards) {
-  if (!text.empty()) {
-    const auto slash = text.find('/');
-    try {
-      if (slash == std::string::npos) throw std::invalid_argument("no slash");
-      *shard = std::stoi(text.substr(0, slash));
-      *num_shards = std::stoi(text.substr(slash + 1));
-    } catch (const std::exception&) {
-      throw ConfigError(fmt::format("--shard = \"{}\" is invalid: expected K/N, e.g. 0/8", text));
-    }
+// An integer flag in [lo, hi], with a message a person can read ("must be an integer >= 0"),
+// not CLI11's range with a 309-digit maximum.
+CLI::Validator IntegerIn(long lo, long hi) {
+  const std::string expected = hi == std::numeric_limits<long>::max()
+                                   ? fmt::format("an integer >= {}", lo)
+                                   : fmt::format("an integer in [{}, {}]", lo, hi);
+  return CLI::Validator(
+      [lo, hi, expected](std::string& input) -> std::string {
+        long value = 0;
+        const auto [end, error] = std::from_chars(input.data(), input.data() + input.size(), value);
+        if (input.empty() || error != std::errc() || end != input.data() + input.size() ||
+            value < lo || value > hi) {
+          return fmt::format("'{}' is invalid: must be {}", input, expected);
+        }
+        return "";
+      },
+      expected);
+}
+
+// --shard K/N, else the Slurm job-array variables, else 0/1.
+void ResolveShard(const std::optional<std::string>& text, int* shard, int* num_shards) {
+  if (text) {
+    const Shard s = ParseShard(*text);
+    *shard = s.index;
+    *num_shards = s.count;
     return;
   }
-  const char* id = std::getenv("SLURM_ARRAY_TASK_ID");
-  const char* count = std::getenv("SLURM_ARRAY_TASK_COUNT");
-  if (id != nullptr && count != nullptr) {
-    const char* min = std::getenv("SLURM_ARRAY_TASK_MIN");
-    *shard = std::atoi(id) - (min != nullptr ? std::atoi(min) : 0);
-    *num_shards = std::atoi(count);
+  if (const std::optional<Shard> s = ShardFromSlurm()) {
+    *shard = s->index;
+    *num_shards = s->count;
   }
 }
 
@@ -52,11 +66,11 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
     cmd->add_option("--tuner", *tuner, "overrides tuner.kind (see `tunebench tuners`)");
     cmd->add_option("--controller", *controller,
                     "overrides controller.kind: robust | arc (its gains kappa, k1, k2, epsilon)");
-    cmd->add_option("--budget", *budget, "overrides tuner.budget (experiments)")
-        ->check(CLI::Range(1, 100000000));
+    cmd->add_option("--budget", *budget, "overrides tuner.budget (experiments, <= 1000000)")
+        ->check(IntegerIn(1, 1000000));
     cmd->add_option("--max-iterations", *iterations,
                     "overrides tuner.max_iterations (default: the tuner's own; ift: 8)")
-        ->check(CLI::Range(0, 100000000));
+        ->check(IntegerIn(0, 1000000));
     cmd->add_option("--out", *out, "run folder (default notebooks-data/results/runs/<run id>)");
     cmd->callback([=] {
       Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
@@ -66,6 +80,7 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
       if (*iterations) config.tuner.max_iterations = **iterations;
       Validate(config);
       const std::string dir = out->empty() ? "notebooks-data/results/runs/" + RunId(config) : *out;
+      CheckOutputDir(dir, {"config.toml", "experiments.csv", "iterations.csv", "manifest.json"});
       const TuningRunResult r = RunTuning(config, dir);
       std::vector<std::string> best;
       for (std::size_t i = 0; i < r.gain_names.size(); ++i) {
@@ -83,7 +98,7 @@ void RegisterSweepCommand(CLI::App& app, int* exit_code) {
   {
     auto study_path = std::make_shared<std::string>();
     auto options = std::make_shared<SweepOptions>();
-    auto shard = std::make_shared<std::string>();
+    auto shard = std::make_shared<std::optional<std::string>>();
     auto dry_run = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
         "sweep", "Run a study file's runs (axes over config keys) in parallel; resumes, shards.");
@@ -92,10 +107,13 @@ void RegisterSweepCommand(CLI::App& app, int* exit_code) {
         ->check(CLI::ExistingFile);
     cmd->add_flag("--dry-run", *dry_run, "list the runs with their ids and axis values; run nothing");
     cmd->add_option("--shard", *shard,
-                    "K/N: run only runs with index ≡ K (mod N); default from SLURM_ARRAY_TASK_ID "
-                    "and SLURM_ARRAY_TASK_COUNT when set");
-    cmd->add_option("--threads", options->threads, "threads (0: all cores)")->check(CLI::NonNegativeNumber);
+                    "K/N (integers, 0 <= K < N): run only runs with index ≡ K (mod N); default from "
+                    "SLURM_ARRAY_TASK_ID, _COUNT, _MIN and _STEP when set");
+    cmd->add_option("--threads", options->threads, "threads (0: all cores)")->check(IntegerIn(0, 4096));
     cmd->add_option("--out", options->out_dir, "output folder (default notebooks-data/results/sweeps/<name>)");
+    cmd->add_flag("--wait", options->wait,
+                  "when another sweep of the same shard is running into the folder, wait for it "
+                  "(default: fail at once)");
     cmd->callback([=] {
       const Study study = LoadStudy(*study_path);
       SweepOptions o = *options;
@@ -113,11 +131,15 @@ void RegisterSweepCommand(CLI::App& app, int* exit_code) {
         *exit_code = kExitOk;
         return;
       }
+      CheckOutputDir(o.out_dir, {"study_runs.csv"});
       const SweepReport r = RunSweep(study, o);
       std::cout << fmt::format("study '{}', shard {}/{}: {} runs, {} already complete, {} run, {} "
                                "failed; results in {}/runs (combine with `tunebench merge {}`)\n",
                                study.name, o.shard, o.num_shards, r.selected, r.skipped, r.ran,
                                r.failed, o.out_dir, o.out_dir);
+      if (r.redone > 0) {
+        std::cout << fmt::format("  {} of them were damaged run folders, run again\n", r.redone);
+      }
       *exit_code = kExitOk;
     });
   }
@@ -127,13 +149,31 @@ void RegisterMergeCommand(CLI::App& app, int* exit_code) {
   {
     auto dirs = std::make_shared<std::vector<std::string>>();
     auto out = std::make_shared<std::string>();
-    CLI::App* cmd = app.add_subcommand("merge", "Combine run folders (of one or many shards) into tidy CSVs.");
+    auto options = std::make_shared<MergeOptions>();
+    CLI::App* cmd = app.add_subcommand(
+        "merge", "Combine run folders (of one or many shards) into tidy CSVs. Every run folder is "
+                 "checked first; exit 3 (nothing written) when any is damaged or incomplete.");
     cmd->add_option("DIRS", *dirs, "sweep output folders (each with runs/)")->required();
     cmd->add_option("--out", *out, "where to write runs.csv, experiments.csv, iterations.csv (default: the first DIR)");
+    cmd->add_flag("--skip-damaged", options->skip_damaged,
+                  "merge the undamaged runs anyway (the damaged ones are still listed; exit 0)");
     cmd->callback([=] {
       const std::string target = out->empty() ? dirs->front() : *out;
-      const int n = MergeRuns(*dirs, target);
-      std::cout << fmt::format("merged {} complete runs into {}/{{runs,experiments,iterations}}.csv\n", n, target);
+      CheckOutputDir(target, {"runs.csv", "experiments.csv", "iterations.csv"});
+      MergeReport r;
+      try {
+        r = MergeRunFolders(*dirs, target, *options);
+      } catch (const DamagedRunsError& e) {
+        std::cerr << "tunebench: error: " << e.what() << "\n";
+        *exit_code = kExitDamagedRuns;
+        return;
+      }
+      for (const std::string& d : r.damaged) std::cerr << "tunebench merge: skipped damaged " << d << "\n";
+      for (const std::string& f : r.failed) std::cerr << "tunebench merge: not merged, failed " << f << "\n";
+      std::cout << fmt::format("merged {} complete runs into {}/{{runs,experiments,iterations}}.csv{}\n",
+                               r.merged, target,
+                               r.failed.empty() ? std::string()
+                                                : fmt::format(" ({} failed runs not merged)", r.failed.size()));
       *exit_code = kExitOk;
     });
   }
@@ -142,11 +182,20 @@ void RegisterMergeCommand(CLI::App& app, int* exit_code) {
 void RegisterRerunCommand(CLI::App& app, int* exit_code) {
   {
     auto dir = std::make_shared<std::string>();
-    CLI::App* cmd = app.add_subcommand("rerun", "Reproduce a run from its folder and compare the results bit for bit.");
+    CLI::App* cmd = app.add_subcommand(
+        "rerun", "Reproduce a run from its folder and compare the results bit for bit (exit 1 when "
+                 "they differ, 3 when the stored run is damaged).");
     cmd->add_option("RUN_DIR", *dir, "a run folder (with config.toml)")->required()->check(CLI::ExistingDirectory);
     cmd->callback([=] {
       std::string report;
-      const bool same = RerunAndCompare(*dir, &report);
+      bool same = false;
+      try {
+        same = RerunAndCompare(*dir, &report);
+      } catch (const DamagedRunsError& e) {
+        std::cerr << "tunebench: error: " << e.what() << "\n";
+        *exit_code = kExitDamagedRuns;
+        return;
+      }
       std::cout << (same ? "identical: " : "DIFFERENT: ") << *dir << "\n" << report;
       *exit_code = same ? kExitOk : kExitRunFailed;
     });

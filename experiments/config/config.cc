@@ -10,9 +10,32 @@
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
+#include "experiments/io/atomic_file.h"
 #include "lib/sim/experiment.h"
 
 namespace tunebench {
+
+// Upper limits of every size that drives memory or time, checked by Validate (and LoadConfig)
+// with a message naming the key, the value and the limit. Each is far above any sensible use.
+//   config file                        <= 1 MiB
+//   N = floor(scenario.period / simulation.sample_time)   <= 1e7 samples per experiment
+//   tuner.budget                       <= 1e6 experiments per tuning run
+//   tuner.max_iterations               <= 1e6
+//   compare.budget                     <= 1e6 experiments per run
+//   compare.repetitions                <= 1e4
+//   compare.grid_points                <= 2000 per axis (grid_points² experiments)
+//   compare.budgets                    integers in [1, 1e9]
+//   cost.lambda, cost.calibration_target   <= 1e12 (so J stays finite at valid gains)
+constexpr std::size_t kMaxConfigFileBytes = std::size_t{1} << 20;
+constexpr double kMaxSamplesPerExperiment = 1e7;
+constexpr int kMaxTunerBudget = 1000000;
+constexpr int kMaxIterations = 1000000;
+constexpr int kMaxCompareBudget = 1000000;
+constexpr int kMaxCompareRepetitions = 10000;
+constexpr int kMaxGridPoints = 2000;
+constexpr double kMaxCompareBudgetsEntry = 1e9;
+constexpr double kMaxLambda = 1e12;
+
 namespace {
 
 std::string Repr(double v) { return fmt::format("{}", v); }
@@ -359,11 +382,11 @@ Config ParseConfig(const std::string& toml_text, const std::string& source) {
 }
 
 Config LoadConfig(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(fmt::format("cannot read config file '{}'", path));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return ParseConfig(buffer.str(), path);
+  std::string text, error;
+  if (!ReadInputFile(path, kMaxConfigFileBytes, &text, &error)) {
+    throw ConfigError(fmt::format("config file: {} (expected a TOML file of at most 1 MiB)", error));
+  }
+  return ParseConfig(text, path);
 }
 
 std::string ToToml(const Config& config) {
@@ -424,6 +447,13 @@ void ValidateSimulation(const Config& c) {
   RequirePositive("simulation.absolute_tolerance", sim.absolute_tolerance);
   RequirePositive("simulation.relative_tolerance", sim.relative_tolerance);
   RequirePositive("simulation.velocity_bound", sim.velocity_bound);
+  // N before any cast to int: a period of 1e9 s must be an error, not an overflow.
+  if (const double ratio = s.period / sim.sample_time; !(ratio <= kMaxSamplesPerExperiment * (1 + 1e-12))) {
+    throw ConfigError(fmt::format(
+        "config keys 'scenario.period' = {} and 'simulation.sample_time' = {} give N = {:.4g} "
+        "samples per experiment: expected N = floor(period / sample_time) <= {:.0f}",
+        Repr(s.period), Repr(sim.sample_time), ratio, kMaxSamplesPerExperiment));
+  }
   if (NumSamples(s.period, sim.sample_time) < 1) {
     Fail("simulation.sample_time", Repr(sim.sample_time),
          fmt::format("a value <= scenario.period = {}", Repr(s.period)));
@@ -464,11 +494,14 @@ void ValidateTuner(const Config& c) {
   for (double g : t.initial_gains) {
     if (!std::isfinite(g)) Fail("tuner.initial_gains", Repr(g), "finite numbers");
   }
-  if (t.max_iterations < TuneOptions::kTunerDefault) {
+  if (t.max_iterations < TuneOptions::kTunerDefault || t.max_iterations > kMaxIterations) {
     Fail("tuner.max_iterations", std::to_string(t.max_iterations),
-         "an integer >= 0, or -1 for the tuner's default");
+         fmt::format("an integer in [0, {}], or -1 for the tuner's default", kMaxIterations));
   }
-  if (t.budget < 1) Fail("tuner.budget", std::to_string(t.budget), "an integer >= 1");
+  if (t.budget < 1 || t.budget > kMaxTunerBudget) {
+    Fail("tuner.budget", std::to_string(t.budget),
+         fmt::format("an integer in [1, {}] (experiments)", kMaxTunerBudget));
+  }
   RequireNonNegative("tuner.step_tolerance", t.step_tolerance);
   for (const auto& [key, values] : {std::pair{"tuner.gains.lower", &t.gains.lower},
                                     std::pair{"tuner.gains.upper", &t.gains.upper},
@@ -487,30 +520,53 @@ void ValidateTuner(const Config& c) {
   nlopt.algorithm = NloptTuner::Options{}.algorithm;  // the algorithm comes from tuner.kind
   CeresTuner::Options ceres = t.ceres;
   ceres.method = CeresTuner::Options{}.method;        // the method comes from tuner.kind
+  PagmoTuner::Options pagmo = t.pagmo;
+  if (const auto a = PagmoTuner::AlgorithmFromName(t.kind)) pagmo.algorithm = *a;
   if (!t.ift.IsValid(&error) || !nlopt.IsValid(&error) || !ceres.IsValid(&error) ||
-      !t.spsa.IsValid(&error) || !t.random.IsValid(&error)) {
+      !t.spsa.IsValid(&error) || !t.random.IsValid(&error) || !pagmo.IsValid(&error) ||
+      !t.bo.IsValid(&error)) {
     throw ConfigError(error);
   }
 }
 
 void ValidateCompare(const Config& c) {
   const auto& cmp = c.compare;
-  if (cmp.repetitions < 1) Fail("compare.repetitions", std::to_string(cmp.repetitions), "an integer >= 1");
-  if (cmp.budget < 1) Fail("compare.budget", std::to_string(cmp.budget), "an integer >= 1");
-  if (cmp.grid_points < 3) Fail("compare.grid_points", std::to_string(cmp.grid_points), "an integer >= 3");
+  if (cmp.repetitions < 1 || cmp.repetitions > kMaxCompareRepetitions) {
+    Fail("compare.repetitions", std::to_string(cmp.repetitions),
+         fmt::format("an integer in [1, {}]", kMaxCompareRepetitions));
+  }
+  if (cmp.budget < 1 || cmp.budget > kMaxCompareBudget) {
+    Fail("compare.budget", std::to_string(cmp.budget),
+         fmt::format("an integer in [1, {}] (experiments)", kMaxCompareBudget));
+  }
+  if (cmp.grid_points < 3 || cmp.grid_points > kMaxGridPoints) {
+    Fail("compare.grid_points", std::to_string(cmp.grid_points),
+         fmt::format("an integer in [3, {}] (points per axis)", kMaxGridPoints));
+  }
   RequireNonNegative("compare.noise_fraction", cmp.noise_fraction);
   if (cmp.targets.empty()) Fail("compare.targets", "[]", "at least one target");
   for (double g : cmp.targets) RequirePositive("compare.targets", g);
   if (cmp.budgets.empty()) Fail("compare.budgets", "[]", "at least one budget");
   for (double b : cmp.budgets) {
-    if (!(b >= 1 && b == std::floor(b))) Fail("compare.budgets", Repr(b), "integers >= 1");
+    if (!(b >= 1 && b <= kMaxCompareBudgetsEntry && b == std::floor(b))) {
+      Fail("compare.budgets", Repr(b), "integers in [1, 1e9]");
+    }
   }
 
 }
 
 void ValidateCost(const Config& c) {
-  if (!c.cost.lambda.calibrated) RequireNonNegative("cost.lambda", c.cost.lambda.value);
+  if (!c.cost.lambda.calibrated) {
+    RequireNonNegative("cost.lambda", c.cost.lambda.value);
+    // J = tracking + λ·effort must stay finite at valid gains (λ = 1e308 makes it +inf).
+    if (c.cost.lambda.value > kMaxLambda) {
+      Fail("cost.lambda", Repr(c.cost.lambda.value), "a number in [0, 1e12], or \"calibrated\"");
+    }
+  }
   RequirePositive("cost.calibration_target", c.cost.calibration_target);
+  if (c.cost.calibration_target > kMaxLambda) {
+    Fail("cost.calibration_target", Repr(c.cost.calibration_target), "a number in (0, 1e12]");
+  }
   RequireFiniteVector("cost.calibration_gains", c.cost.calibration_gains, 2);
   for (double g : c.cost.calibration_gains) RequirePositive("cost.calibration_gains", g);
 }

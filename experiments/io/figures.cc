@@ -1,39 +1,130 @@
 #include "experiments/io/figures.h"
 
-#include <cstdlib>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+
+#include <fmt/format.h>
 
 #ifndef TUNEBENCH_SOURCE_DIR
 #define TUNEBENCH_SOURCE_DIR "."
 #endif
 
+extern char** environ;
+
 namespace tunebench {
+
+std::string ProgramStatus::Describe() const {
+  if (!started) return "could not start: " + error;
+  if (signal != 0) return fmt::format("killed by signal {} ({})", signal, ::strsignal(signal));
+  return fmt::format("exit {}", exit_code);
+}
+
+ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet) {
+  ProgramStatus status;
+  if (argv.empty() || argv[0].empty()) {
+    status.error = "no program given";
+    return status;
+  }
+  std::vector<char*> args;
+  args.reserve(argv.size() + 1);
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+
+  posix_spawn_file_actions_t actions;
+  if (int rc = ::posix_spawn_file_actions_init(&actions); rc != 0) {
+    status.error = std::strerror(rc);
+    return status;
+  }
+  if (quiet) {
+    ::posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    ::posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  }
+  pid_t pid = 0;
+  const int rc = argv[0].find('/') == std::string::npos
+                     ? ::posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ)
+                     : ::posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+  ::posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    status.error = fmt::format("{}: {}", argv[0], std::strerror(rc));
+    return status;
+  }
+  int wstatus = 0;
+  while (::waitpid(pid, &wstatus, 0) < 0) {
+    if (errno != EINTR) {
+      status.error = fmt::format("waiting for {}: {}", argv[0], std::strerror(errno));
+      return status;
+    }
+  }
+  status.started = true;
+  if (WIFEXITED(wstatus)) {
+    status.exit_code = WEXITSTATUS(wstatus);
+    // posix_spawnp reports a failed exec as exit 127 in the child.
+    if (status.exit_code == 127) status.error = fmt::format("{} exited 127 (not found?)", argv[0]);
+  } else if (WIFSIGNALED(wstatus)) {
+    status.signal = WTERMSIG(wstatus);
+  }
+  return status;
+}
+
+std::string ShellQuote(const std::vector<std::string>& argv) {
+  std::string line;
+  for (const std::string& a : argv) {
+    if (!line.empty()) line += ' ';
+    const bool plain = !a.empty() && a.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnop"
+                                                         "qrstuvwxyz0123456789_-./=:,+@%") ==
+                                         std::string::npos;
+    if (plain) {
+      line += a;
+      continue;
+    }
+    line += '\'';
+    for (char c : a) {
+      if (c == '\'') {
+        line += "'\\''";
+      } else {
+        line += c;
+      }
+    }
+    line += '\'';
+  }
+  return line;
+}
 
 std::string DrawFigures(const std::string& script, const std::string& folder) {
   namespace fs = std::filesystem;
   // The scripts beside the results (run from the repository root), else those of the source
   // tree this program was built from.
   fs::path path = fs::path("notebooks-data") / script;
-  if (!fs::exists(path)) path = fs::path(TUNEBENCH_SOURCE_DIR) / "notebooks-data" / script;
-  if (!fs::exists(path)) return "not drawn: " + path.string() + " not found";
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) path = fs::path(TUNEBENCH_SOURCE_DIR) / "notebooks-data" / script;
+  if (!fs::is_regular_file(path, ec)) return "not drawn: " + path.string() + " not found";
   // Debian's python3-matplotlib lives under /usr/bin/python3, which a pyenv or venv python3 on
   // PATH may not see.
-  std::string python;
-  for (const char* candidate : {"/usr/bin/python3", "python3"}) {
-    const std::string probe = std::string(candidate) + " -c 'import matplotlib, pandas' 2>/dev/null";
-    if (std::system(probe.c_str()) == 0) {
-      python = candidate;
-      break;
+  // Probed once per process (importing matplotlib and pandas takes about a second).
+  static const std::string python = [] {
+    for (const char* candidate : {"/usr/bin/python3", "python3"}) {
+      if (RunProgram({candidate, "-c", "import matplotlib, pandas"}, /*quiet=*/true).ok()) {
+        return std::string(candidate);
+      }
     }
-  }
-  const std::string command = "python3 " + path.string() + " " + folder;
+    return std::string();
+  }();
   if (python.empty()) {
     return "not drawn: matplotlib/pandas are missing — install them with `apt-get install "
-           "python3-matplotlib python3-pandas`, then run `" + command + "`";
+           "python3-matplotlib python3-pandas`, then run `" +
+           ShellQuote({"python3", path.string(), folder}) + "`";
   }
-  const int rc = std::system((python + " " + path.string() + " '" + folder + "'").c_str());
-  return rc == 0 ? "drawn" : "the plotting script failed (exit " + std::to_string(rc) + "): rerun `" +
-                                 command + "`";
+  const std::vector<std::string> command = {python, path.string(), folder};
+  const ProgramStatus status = RunProgram(command);
+  if (status.ok()) return "drawn";
+  return "not drawn: the plotting script failed (" + status.Describe() + "): rerun `" +
+         ShellQuote(command) + "`";
 }
 
 }  // namespace tunebench

@@ -1,13 +1,37 @@
 // Figures are drawn by Python scripts in notebooks-data/ from the CSVs a command wrote, so users
 // can rerun and restyle them; the commands call the same scripts.
+//
+// No shell is involved: programs are started with posix_spawn and an argument vector, so an
+// output folder named `o/x'; touch INJECTED; echo '` is just a folder name.
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace tunebench {
 
-// Runs `python3 notebooks-data/<script> <folder>` with an interpreter that has matplotlib and
-// pandas. Returns "drawn", or why not (with the command that installs what is missing).
+// Runs `<python> notebooks-data/<script> <folder>` with an interpreter that has matplotlib and
+// pandas (/usr/bin/python3, else python3 on PATH). Returns "drawn", or why not: what is missing
+// (with the command that installs it), or how the script failed (its exit status or signal),
+// each with the command to rerun it (shell-quoted for copying).
 std::string DrawFigures(const std::string& script, const std::string& folder);
+
+// How a program started by RunProgram ended.
+struct ProgramStatus {
+  bool started = false;   // false: it could not be started (error says why)
+  int exit_code = -1;     // its exit status when it exited
+  int signal = 0;         // the signal that killed it, or 0
+  std::string error;
+  bool ok() const { return started && signal == 0 && exit_code == 0; }
+  // "exit 3", "killed by signal 9", "could not start: ..."
+  std::string Describe() const;
+};
+
+// Runs argv[0] (looked up on PATH when it holds no '/') with the arguments argv[1..] exactly as
+// given — never through a shell — and waits for it. quiet: its stdout and stderr go to /dev/null.
+ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet = false);
+
+// argv as one line a POSIX shell reads back to the same words (for messages only).
+std::string ShellQuote(const std::vector<std::string>& argv);
 
 }  // namespace tunebench

@@ -3,6 +3,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <limits>
+#include <optional>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -78,13 +83,39 @@ void Merge(toml::table& into, const toml::table& from, const std::string& prefix
   }
 }
 
-toml::table ParseFile(const fs::path& path) {
+constexpr std::size_t kMaxStudyFileBytes = std::size_t{1} << 20;
+
+toml::table ParseFile(const fs::path& path, const std::string& what) {
+  std::string text, error;
+  if (!ReadInputFile(path.string(), kMaxStudyFileBytes, &text, &error)) {
+    throw ConfigError(fmt::format("{}: {} (expected a TOML file of at most 1 MiB)", what, error));
+  }
   try {
-    return toml::parse_file(path.string());
+    return toml::parse(text, path.string());
   } catch (const toml::parse_error& e) {
     throw ConfigError(fmt::format("{}:{}:{}: TOML syntax error: {}", path.string(),
                                   e.source().begin.line, e.source().begin.column, e.description()));
   }
+}
+
+std::string TomlTypeName(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date/time";
+  }
+}
+
+[[noreturn]] void WrongStudyType(const std::string& path, const std::string& key,
+                                 const toml::node& node, const std::string& expected) {
+  std::string shown = NodeText(node);
+  if (shown.size() > 60) shown = shown.substr(0, 57) + "...";
+  throw ConfigError(fmt::format("{}: study key '{}' = {} is {}: expected {}", path, key, shown,
+                                TomlTypeName(node), expected));
 }
 
 struct Axis {
@@ -92,45 +123,89 @@ struct Axis {
   std::vector<std::vector<const toml::node*>> values;  // values[i][j]: value i of key j
 };
 
+bool ValidConfigKey(const std::string& key) {
+  if (key.empty() || key.front() == '.' || key.back() == '.') return false;
+  return key.find("..") == std::string::npos;
+}
+
 std::vector<Axis> ParseAxes(const toml::table& study, const std::string& path) {
   std::vector<Axis> axes;
-  if (const auto* list = study["axes"].as_array()) {
-    for (std::size_t a = 0; a < list->size(); ++a) {
-      const auto* t = (*list)[a].as_table();
-      if (t == nullptr) throw ConfigError(fmt::format("{}: axes[{}] is not a table", path, a));
-      Axis axis;
-      if (const auto key = (*t)["key"].value<std::string>()) {
-        axis.keys.push_back(*key);
-      } else if (const auto* keys = (*t)["keys"].as_array()) {
-        for (const auto& k : *keys) {
-          const auto s = k.value<std::string>();
-          if (!s) throw ConfigError(fmt::format("{}: axes[{}].keys: expected strings", path, a));
-          axis.keys.push_back(*s);
-        }
-      } else {
-        throw ConfigError(fmt::format("{}: axes[{}] needs 'key' or 'keys'", path, a));
+  const toml::node* node = study.get("axes");
+  if (node == nullptr) return axes;
+  const auto* list = node->as_array();
+  if (list == nullptr) {
+    WrongStudyType(path, "axes", *node, "an array of tables: write each axis as [[axes]], not [axes]");
+  }
+  std::map<std::string, std::size_t> key_axis;
+  for (std::size_t a = 0; a < list->size(); ++a) {
+    const auto* t = (*list)[a].as_table();
+    if (t == nullptr) WrongStudyType(path, fmt::format("axes[{}]", a), (*list)[a], "a table with key (or keys) and values");
+    for (const auto& [k, v] : *t) {
+      const std::string name(k.str());
+      if (name != "key" && name != "keys" && name != "values") {
+        throw ConfigError(fmt::format("{}: unknown study key 'axes[{}].{}': expected key or keys, and values",
+                                      path, a, name));
       }
-      const auto* values = (*t)["values"].as_array();
-      if (values == nullptr || values->empty()) {
-        throw ConfigError(fmt::format("{}: axes[{}].values: expected a non-empty array", path, a));
-      }
-      for (const auto& v : *values) {
-        std::vector<const toml::node*> tuple;
-        if (axis.keys.size() == 1) {
-          tuple.push_back(&v);
-        } else {
-          const auto* items = v.as_array();
-          if (items == nullptr || items->size() != axis.keys.size()) {
-            throw ConfigError(fmt::format("{}: axes[{}].values: each entry of a zipped axis must "
-                                          "be an array of {} values, got {}",
-                                          path, a, axis.keys.size(), NodeText(v)));
-          }
-          for (const auto& item : *items) tuple.push_back(&item);
-        }
-        axis.values.push_back(tuple);
-      }
-      axes.push_back(std::move(axis));
     }
+    Axis axis;
+    const toml::node* key = t->get("key");
+    const toml::node* keys = t->get("keys");
+    if (key != nullptr && keys != nullptr) {
+      throw ConfigError(fmt::format("{}: axes[{}] has both 'key' and 'keys': expected one of them", path, a));
+    }
+    if (key != nullptr) {
+      const auto* s = key->as_string();
+      if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].key", a), *key, "a string (a config key)");
+      axis.keys.push_back(s->get());
+    } else if (keys != nullptr) {
+      const auto* array = keys->as_array();
+      if (array == nullptr || array->empty()) {
+        WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "a non-empty array of strings");
+      }
+      for (const auto& k : *array) {
+        const auto* s = k.as_string();
+        if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "an array of strings");
+        axis.keys.push_back(s->get());
+      }
+    } else {
+      throw ConfigError(fmt::format("{}: axes[{}] needs 'key' or 'keys'", path, a));
+    }
+    for (const std::string& k : axis.keys) {
+      if (!ValidConfigKey(k)) {
+        throw ConfigError(fmt::format("{}: axes[{}]: '{}' is not a config key (expected e.g. \"tuner.ift.step_a\")", path, a, k));
+      }
+      if (const auto it = key_axis.find(k); it != key_axis.end()) {
+        throw ConfigError(fmt::format("{}: config key '{}' is in axes[{}] and axes[{}]: expected each key on one axis",
+                                      path, k, it->second, a));
+      }
+      key_axis[k] = a;
+    }
+    const toml::node* values_node = t->get("values");
+    const auto* values = values_node != nullptr ? values_node->as_array() : nullptr;
+    if (values == nullptr || values->empty()) {
+      throw ConfigError(fmt::format("{}: axes[{}].values: expected a non-empty array", path, a));
+    }
+    for (const auto& v : *values) {
+      std::vector<const toml::node*> tuple;
+      if (axis.keys.size() == 1) {
+        tuple.push_back(&v);
+      } else {
+        const auto* items = v.as_array();
+        if (items == nullptr || items->size() != axis.keys.size()) {
+          throw ConfigError(fmt::format("{}: axes[{}].values: each entry of a zipped axis must "
+                                        "be an array of {} values, got {}",
+                                        path, a, axis.keys.size(), NodeText(v)));
+        }
+        for (const auto& item : *items) tuple.push_back(&item);
+      }
+      for (const toml::node* item : tuple) {
+        if (item->is_table()) {
+          throw ConfigError(fmt::format("{}: axes[{}].values: a table is not a config value", path, a));
+        }
+      }
+      axis.values.push_back(tuple);
+    }
+    axes.push_back(std::move(axis));
   }
   return axes;
 }
@@ -139,10 +214,9 @@ std::vector<Axis> ParseAxes(const toml::table& study, const std::string& path) {
 // is parsed, validated and checked against its controller (CheckSetup) before anything runs.
 std::vector<SweepRun> ExpandRuns(const toml::table& base, const std::vector<Axis>& axes,
                                  std::int64_t repetitions, std::int64_t seed,
-                                 const std::string& path) {
+                                 const std::string& path, std::size_t total) {
   std::vector<SweepRun> runs;
-  std::size_t total = static_cast<std::size_t>(repetitions);
-  for (const Axis& axis : axes) total *= axis.values.size();
+  runs.reserve(total);
   std::map<std::string, int> seen;
   for (std::size_t i = 0; i < total; ++i) {
     toml::table table = base;
@@ -189,12 +263,21 @@ std::vector<SweepRun> ExpandRuns(const toml::table& base, const std::vector<Axis
   return runs;
 }
 
+// A study name becomes a folder name (notebooks-data/results/sweeps/<name>).
+bool ValidStudyName(const std::string& name) {
+  if (name.empty() || name.size() > 100 || name == "." || name == "..") return false;
+  for (unsigned char c : name) {
+    if (c == '/' || c == '\\' || c < 0x20 || c == 0x7f) return false;
+  }
+  return true;
+}
+
 bool StdoutIsTerminal() { return ::isatty(STDOUT_FILENO) == 1; }
 
 }  // namespace
 
 Study LoadStudy(const std::string& path) {
-  const toml::table study = ParseFile(path);
+  const toml::table study = ParseFile(path, "study file");
   const std::set<std::string> known = {"name", "base", "repetitions", "seed", "config", "axes"};
   for (const auto& [k, node] : study) {
     if (!known.count(std::string(k.str()))) {
@@ -205,22 +288,73 @@ Study LoadStudy(const std::string& path) {
   }
   Study out;
   out.source = path;
-  out.name = study["name"].value_or(fs::path(path).stem().string());
-  toml::table base;
-  if (const auto b = study["base"].value<std::string>(); b && !b->empty()) {
-    base = ParseFile(fs::path(path).parent_path() / *b);
+  out.name = fs::path(path).stem().string();
+  if (const toml::node* n = study.get("name")) {
+    const auto* s = n->as_string();
+    if (s == nullptr) WrongStudyType(path, "name", *n, "a string (the study's folder name)");
+    out.name = s->get();
   }
-  if (const auto* overrides = study["config"].as_table()) Merge(base, *overrides);
-  const std::int64_t repetitions = study["repetitions"].value_or(std::int64_t{1});
-  const std::int64_t seed = study["seed"].value_or(std::int64_t{0});
-  if (repetitions < 1) {
-    throw ConfigError(fmt::format("{}: study key 'repetitions' = {} is invalid: expected an integer >= 1",
-                                  path, repetitions));
+  if (!ValidStudyName(out.name)) {
+    throw ConfigError(fmt::format("{}: study key 'name' = \"{}\" is invalid: expected 1 to 100 "
+                                  "characters without '/', '\\' or control characters, not . or ..",
+                                  path, out.name));
+  }
+  toml::table base;
+  if (const toml::node* n = study.get("base")) {
+    const auto* b = n->as_string();
+    if (b == nullptr) WrongStudyType(path, "base", *n, "a string (a config file, relative to the study file)");
+    if (!b->get().empty()) base = ParseFile(fs::path(path).parent_path() / b->get(), "study key 'base'");
+  }
+  if (const toml::node* n = study.get("config")) {
+    const auto* overrides = n->as_table();
+    if (overrides == nullptr) WrongStudyType(path, "config", *n, "a table ([config] or [config.<section>])");
+    Merge(base, *overrides);
+  }
+  std::int64_t repetitions = 1, seed = 0;
+  if (const toml::node* n = study.get("repetitions")) {
+    const auto* i = n->as_integer();
+    if (i == nullptr) WrongStudyType(path, "repetitions", *n, "an integer >= 1");
+    repetitions = i->get();
+  }
+  if (repetitions < 1 || static_cast<std::uint64_t>(repetitions) > kMaxStudyRuns) {
+    throw ConfigError(fmt::format("{}: study key 'repetitions' = {} is invalid: expected an integer in [1, {}]",
+                                  path, repetitions, kMaxStudyRuns));
+  }
+  if (const toml::node* n = study.get("seed")) {
+    const auto* i = n->as_integer();
+    if (i == nullptr) WrongStudyType(path, "seed", *n, "an integer >= 0");
+    seed = i->get();
+  }
+  constexpr std::int64_t kMaxSeed = std::int64_t{1} << 62;
+  if (seed < 0 || seed > kMaxSeed) {
+    throw ConfigError(fmt::format("{}: study key 'seed' = {} is invalid: expected an integer in [0, 2^62]",
+                                  path, seed));
   }
 
   const std::vector<Axis> axes = ParseAxes(study, path);
 
-  out.runs = ExpandRuns(base, axes, repetitions, seed, path);
+  // The size before anything is built: repetitions × |values| of every axis, saturating.
+  std::uint64_t total = static_cast<std::uint64_t>(repetitions);
+  bool overflow = false;
+  std::vector<std::string> factors = {std::to_string(repetitions)};
+  for (const Axis& axis : axes) {
+    const std::uint64_t n = axis.values.size();
+    factors.push_back(std::to_string(n));
+    if (total > std::numeric_limits<std::uint64_t>::max() / n) {
+      overflow = true;
+    } else {
+      total *= n;
+    }
+  }
+  if (overflow || total > kMaxStudyRuns) {
+    throw ConfigError(fmt::format(
+        "{}: study '{}' has {} runs (repetitions × values per axis = {}): expected at most {} "
+        "runs per study; split it into several studies",
+        path, out.name, overflow ? std::string("more than 1.8e19") : std::to_string(total),
+        fmt::join(factors, " × "), kMaxStudyRuns));
+  }
+
+  out.runs = ExpandRuns(base, axes, repetitions, seed, path, static_cast<std::size_t>(total));
   return out;
 }
 
@@ -236,16 +370,107 @@ std::vector<const SweepRun*> ShardRuns(const Study& study, int shard, int num_sh
   return out;
 }
 
+namespace {
+
+// A whole decimal integer, nothing else: no sign, no spaces, no fraction.
+std::optional<std::int64_t> StrictCount(std::string_view text) {
+  if (text.empty() || text.size() > 18) return std::nullopt;
+  std::int64_t value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size() || value < 0) return std::nullopt;
+  if (text.front() == '+' || text.front() == '-') return std::nullopt;
+  return value;
+}
+
+}  // namespace
+
+Shard ParseShard(const std::string& text) {
+  const std::string expected = fmt::format(
+      "expected K/N with integers 0 <= K < N <= {}, e.g. 0/8", kMaxShards);
+  const auto slash = text.find('/');
+  if (slash == std::string::npos) {
+    throw ConfigError(fmt::format("--shard = \"{}\" is invalid: {}", text, expected));
+  }
+  const auto k = StrictCount(std::string_view(text).substr(0, slash));
+  const auto n = StrictCount(std::string_view(text).substr(slash + 1));
+  if (!k || !n || *n < 1 || *n > kMaxShards || *k >= *n) {
+    throw ConfigError(fmt::format("--shard = \"{}\" is invalid: {}", text, expected));
+  }
+  return Shard{static_cast<int>(*k), static_cast<int>(*n)};
+}
+
+std::optional<Shard> ShardFromSlurm(const std::function<const char*(const char*)>& getenv) {
+  const char* id = getenv("SLURM_ARRAY_TASK_ID");
+  const char* count = getenv("SLURM_ARRAY_TASK_COUNT");
+  if (id == nullptr && count == nullptr) return std::nullopt;
+  if (id == nullptr || count == nullptr) {
+    throw ConfigError(fmt::format(
+        "SLURM_ARRAY_TASK_ID is {} but SLURM_ARRAY_TASK_COUNT is {}: expected both (a Slurm job "
+        "array) or neither; or pass --shard K/N",
+        id ? "set" : "not set", count ? "set" : "not set"));
+  }
+  auto read = [&](const char* name, const char* value, std::int64_t fallback) -> std::int64_t {
+    if (value == nullptr) return fallback;
+    const auto v = StrictCount(value);
+    if (!v) {
+      throw ConfigError(fmt::format("environment variable {} = \"{}\" is invalid: expected a "
+                                    "non-negative integer (set by Slurm); or pass --shard K/N",
+                                    name, value));
+    }
+    return *v;
+  };
+  const std::int64_t task = read("SLURM_ARRAY_TASK_ID", id, 0);
+  const std::int64_t n = read("SLURM_ARRAY_TASK_COUNT", count, 0);
+  const std::int64_t min = read("SLURM_ARRAY_TASK_MIN", getenv("SLURM_ARRAY_TASK_MIN"), 0);
+  const std::int64_t step = read("SLURM_ARRAY_TASK_STEP", getenv("SLURM_ARRAY_TASK_STEP"), 1);
+  if (n < 1 || n > kMaxShards || step < 1 || task < min || (task - min) % step != 0 ||
+      (task - min) / step >= n) {
+    throw ConfigError(fmt::format(
+        "cannot derive this task's shard from SLURM_ARRAY_TASK_ID = {}, SLURM_ARRAY_TASK_MIN = {}, "
+        "SLURM_ARRAY_TASK_STEP = {}, SLURM_ARRAY_TASK_COUNT = {}: expected an array that is a "
+        "range (--array=A-B or A-B:S, at most {} tasks), so that (ID - MIN) / STEP is in "
+        "[0, COUNT); or pass --shard K/N",
+        task, min, step, n, kMaxShards));
+  }
+  return Shard{static_cast<int>((task - min) / step), static_cast<int>(n)};
+}
+
+namespace {
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string CsvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string q = "\"";
+  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+}  // namespace
+
 SweepReport RunSweep(const Study& study, const SweepOptions& options) {
-  const fs::path out = options.out_dir;
+  const fs::path out = options.out_dir.empty() ? fs::path(".") : fs::path(options.out_dir);
   const std::vector<const SweepRun*> mine = ShardRuns(study, options.shard, options.num_shards);
+  CheckOutputDir(out.string(), {"study_runs.csv"});
+  if (fs::exists(out)) CheckOutputDir((out / "runs").string());
+  // One sweep per shard and folder at a time; runs are locked one by one below.
+  const FileLock shard_lock(
+      out / ".locks" / fmt::format("shard-{}-of-{}.lock", options.shard, options.num_shards),
+      options.wait,
+      fmt::format("shard {}/{} of the sweep folder '{}'", options.shard, options.num_shards,
+                  out.string()));
   SweepReport report;
   report.selected = static_cast<int>(mine.size());
   std::vector<const SweepRun*> todo;
+  std::atomic<int> redone{0};
   for (const SweepRun* run : mine) {
-    if (IsCompleteRun((out / "runs" / run->run_id).string())) {
+    const RunInspection state = InspectRun((out / "runs" / run->run_id).string(), run->run_id);
+    if (state.state == RunInspection::State::kComplete) {
       ++report.skipped;
     } else {
+      if (state.state == RunInspection::State::kDamaged &&
+          state.problem.rfind("manifest.json: missing", 0) != 0) {
+        std::cerr << "tunebench sweep: run " << run->index << " (" << run->run_id
+                  << ") is damaged and is run again: " << state.problem << "\n";
+        ++redone;
+      }
       todo.push_back(run);
     }
   }
@@ -253,7 +478,7 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
                                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(threads));
-  std::atomic<int> done{0}, failed{0};
+  std::atomic<int> done{0}, failed{0}, elsewhere{0};
   std::mutex print;
   const bool show = options.progress && StdoutIsTerminal();
   const auto start = std::chrono::steady_clock::now();
@@ -261,8 +486,15 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
     const SweepRun& run = *todo[i];
     const fs::path dir = out / "runs" / run.run_id;
     try {
-      const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
-      if (r.reason == "failure") ++failed;
+      // Another sweep (an overlapping shard) may be running this run: wait for it, then look again.
+      const FileLock run_lock(out / ".locks" / ("run-" + run.run_id + ".lock"), /*wait=*/true,
+                              "run " + run.run_id);
+      if (IsCompleteRun(dir.string())) {
+        ++elsewhere;
+      } else {
+        const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
+        if (r.reason == "failure") ++failed;
+      }
     } catch (const std::exception& e) {
       // A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes
       // on; its manifest is not "complete", so a later sweep tries it again.
@@ -271,9 +503,15 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
       m["run_id"] = run.run_id;
       m["status"] = "failed";
       m["error"] = e.what();
-      WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
+      std::string also;
+      try {
+        WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
+      } catch (const std::exception& e2) {
+        also = fmt::format(" (and its failure could not be recorded: {})", e2.what());
+      }
       std::lock_guard<std::mutex> lock(print);
-      std::cerr << "tunebench sweep: run " << run.index << " (" << run.run_id << ") failed: " << e.what() << "\n";
+      std::cerr << "tunebench sweep: run " << run.index << " (" << run.run_id << ") failed: " << e.what()
+                << also << "\n";
     }
     const int n = ++done;
     if (show) {
@@ -286,8 +524,10 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
     }
   });
   if (show) std::cout << "\n";
-  report.ran = done;
+  report.ran = done - elsewhere;
+  report.skipped += elsewhere;
   report.failed = failed;
+  report.redone = redone;
   // The study's run list (the same in every shard, so concurrent shards write the same bytes).
   std::ostringstream index;
   index << "index,run_id,axes\n";
@@ -295,6 +535,8 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
     std::string axes;
     for (const auto& [k, v] : run.axes) axes += (axes.empty() ? "" : "; ") + k + " = " + v;
     std::replace(axes.begin(), axes.end(), '"', '\'');
+    std::replace(axes.begin(), axes.end(), '\n', ' ');
+    std::replace(axes.begin(), axes.end(), '\r', ' ');
     index << fmt::format("{},{},\"{}\"\n", run.index, run.run_id, axes);
   }
   WriteFileAtomically(out / "study_runs.csv", index.str());
@@ -302,14 +544,6 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
 }
 
 namespace {
-
-// A CSV field: quoted when it holds a comma, a quote or a line break.
-std::string CsvField(const std::string& text) {
-  if (text.find_first_of(",\"\n") == std::string::npos) return text;
-  std::string q = "\"";
-  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
 
 // An axis value as a table cell: strings without their TOML quotes, everything else as written.
 std::string AxisCell(const std::string& toml_text) {
@@ -319,33 +553,30 @@ std::string AxisCell(const std::string& toml_text) {
   return toml_text;
 }
 
-// One run's data file without its header; the header must equal `*header` (set by the first).
-std::string DataRows(const fs::path& file, std::string* header) {
-  std::ifstream in(file);
-  std::string first, line, text;
-  if (!in || !std::getline(in, first) || first.empty()) {
-    throw ConfigError(fmt::format("merge: cannot use '{}': missing, empty or unreadable", file.string()));
-  }
-  if (header->empty()) *header = first;
-  if (first != *header) {
-    throw ConfigError(fmt::format("merge: cannot use '{}': its columns ({}) differ from the other "
-                                  "runs' ({}); merge runs of one gain space together",
-                                  file.string(), first, *header));
-  }
-  while (std::getline(in, line)) text += line + "\n";
-  return text;
+// The first line of a run's data file (its header), read without loading the file.
+std::string FirstLine(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string first;
+  if (!in || !std::getline(in, first)) return "";
+  return first;
 }
 
-nlohmann::json ReadManifest(const fs::path& file) {
-  std::ifstream in(file);
-  try {
-    nlohmann::json m = nlohmann::json::parse(in);
-    if (!m.is_object() || !m.contains("result") || !m["result"].is_object()) {
-      throw std::runtime_error("no result object");
-    }
-    return m;
-  } catch (const std::exception& e) {
-    throw ConfigError(fmt::format("merge: cannot use '{}': {}", file.string(), e.what()));
+// Appends a run's data file without its header to `out`; the file must still match the
+// checksum its manifest records (it was checked before anything was written).
+void CopyRows(const fs::path& file, const std::string& want_hex, std::ostream& out) {
+  std::ifstream in(file, std::ios::binary);
+  std::string line;
+  if (!in || !std::getline(in, line)) {
+    throw std::runtime_error(fmt::format("merge: '{}' vanished while merging; merge again", file.string()));
+  }
+  std::string all = line + "\n";
+  while (std::getline(in, line)) {
+    all += line;
+    all += '\n';
+    out << line << '\n';
+  }
+  if (Fnv1a64Hex(all) != want_hex) {
+    throw std::runtime_error(fmt::format("merge: '{}' changed while merging; merge again", file.string()));
   }
 }
 
@@ -401,54 +632,172 @@ std::string RunsTable(const std::map<std::string, nlohmann::json>& manifests) {
 
 }  // namespace
 
-int MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir) {
-  std::map<std::string, fs::path> runs;  // sorted by run id
+MergeReport MergeRunFolders(const std::vector<std::string>& dirs, const std::string& out_dir,
+                            const MergeOptions& options) {
+  struct Found {
+    fs::path path;
+    nlohmann::json manifest;
+  };
+  std::map<std::string, Found> runs;  // sorted by run id
+  std::set<std::string> present;      // every run folder found, whatever its state
+  MergeReport report;
   for (const std::string& dir : dirs) {
     const fs::path root = fs::path(dir) / "runs";
-    if (!fs::is_directory(root)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
-    for (const auto& entry : fs::directory_iterator(root)) {
-      if (entry.is_directory() && IsCompleteRun(entry.path().string())) {
-        runs.emplace(entry.path().filename().string(), entry.path());
+    std::error_code ec;
+    if (!fs::is_directory(root, ec)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
+    std::vector<fs::path> entries;
+    for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+      entries.push_back(it->path());
+    }
+    if (ec) throw ConfigError(fmt::format("merge: cannot list '{}': {}", root.string(), ec.message()));
+    std::sort(entries.begin(), entries.end());
+    for (const fs::path& entry : entries) {
+      const std::string id = entry.filename().string();
+      std::error_code ignored;
+      if (id.empty() || id.front() == '.' || !fs::is_directory(entry, ignored)) continue;  // not a run
+      present.insert(id);
+      const RunInspection state = InspectRun(entry.string(), id);
+      if (state.state == RunInspection::State::kFailed) {
+        report.failed.push_back(fmt::format("run {}: {}", id, state.problem));
+        continue;
+      }
+      if (state.state == RunInspection::State::kDamaged) {
+        report.damaged.push_back(fmt::format("run {} ({}): {}", id, entry.string(), state.problem));
+        continue;
+      }
+      if (const auto it = runs.find(id); it != runs.end()) {
+        if (it->second.manifest["files"] != state.manifest["files"]) {
+          report.damaged.push_back(fmt::format("run {}: '{}' and '{}' hold different data for the same run",
+                                               id, it->second.path.string(), entry.string()));
+        }
+        continue;  // the same run in two folders (overlapping shards): once
+      }
+      runs.emplace(id, Found{entry, state.manifest});
+    }
+  }
+  // Runs of the study (study_runs.csv, written by every sweep of it) that have no folder at all
+  // never ran, or are still to run: the merged tables would be silently incomplete.
+  {
+    std::set<std::string> listed;
+    for (const std::string& dir : dirs) {
+      const fs::path index = fs::path(dir) / "study_runs.csv";
+      std::error_code ec;
+      if (!fs::exists(fs::symlink_status(index, ec))) continue;
+      std::string text, error;
+      if (!ReadInputFile(index.string(), std::size_t{64} << 20, &text, &error)) {
+        report.damaged.push_back("study_runs.csv: " + error);
+        continue;
+      }
+      std::istringstream lines(text);
+      std::string line;
+      std::getline(lines, line);  // header
+      for (int n = 2; std::getline(lines, line); ++n) {
+        const auto a = line.find(',');
+        const auto b = a == std::string::npos ? a : line.find(',', a + 1);
+        const std::string id = b == std::string::npos ? "" : line.substr(a + 1, b - a - 1);
+        if (id.size() != 16 || id.find_first_not_of("0123456789abcdef") != std::string::npos) {
+          report.damaged.push_back(fmt::format("study_runs.csv ({}): line {} is not index,run_id,axes",
+                                               index.string(), n));
+          break;
+        }
+        listed.insert(id);
       }
     }
+    for (const std::string& id : listed) {
+      if (!present.count(id)) {
+        report.damaged.push_back(fmt::format(
+            "run {}: listed in study_runs.csv but has no folder under runs/ (it never ran, or is "
+            "still to run)", id));
+      }
+    }
+  }
+  // Every run's columns must agree (one gain space per merge).
+  std::string experiments_header, iterations_header;
+  for (const auto& [id, found] : runs) {
+    for (auto [file, header] : {std::pair{"experiments.csv", &experiments_header},
+                                std::pair{"iterations.csv", &iterations_header}}) {
+      const std::string first = FirstLine(found.path / file);
+      if (header->empty()) *header = first;
+      if (first != *header) {
+        throw ConfigError(fmt::format("merge: cannot use '{}': its columns ({}) differ from the other "
+                                      "runs' ({}); merge runs of one gain space together",
+                                      (found.path / file).string(), first, *header));
+      }
+    }
+  }
+  if (!report.damaged.empty() && !options.skip_damaged) {
+    std::string list;
+    for (const std::string& d : report.damaged) list += "\n  " + d;
+    throw DamagedRunsError(
+        fmt::format("merge: {} damaged or incomplete run folder{} (nothing written; sweep the study "
+                    "again to redo {}, or merge with --skip-damaged):{}",
+                    report.damaged.size(), report.damaged.size() == 1 ? "" : "s",
+                    report.damaged.size() == 1 ? "it" : "them", list),
+        report.damaged);
   }
   if (runs.empty()) {
     throw ConfigError(fmt::format("merge: no complete run under {}/runs", fmt::join(dirs, "/runs, ")));
   }
-  std::map<std::string, nlohmann::json> manifests;
-  std::string experiments, iterations, experiments_header, iterations_header;
-  for (const auto& [id, path] : runs) {
-    manifests[id] = ReadManifest(path / "manifest.json");
-    experiments += DataRows(path / "experiments.csv", &experiments_header);
-    iterations += DataRows(path / "iterations.csv", &iterations_header);
-  }
   const fs::path out = out_dir;
-  WriteFileAtomically(out / "experiments.csv", experiments_header + "\n" + experiments);
-  WriteFileAtomically(out / "iterations.csv", iterations_header + "\n" + iterations);
+  for (auto [file, header] : {std::pair{"experiments.csv", &experiments_header},
+                              std::pair{"iterations.csv", &iterations_header}}) {
+    WriteFileAtomically(out / file, [&, file = file, header = header](std::ostream& s) {
+      s << *header << "\n";
+      for (const auto& [id, found] : runs) {
+        CopyRows(found.path / file, found.manifest["files"][file]["fnv1a64"].get<std::string>(), s);
+      }
+    });
+  }
+  std::map<std::string, nlohmann::json> manifests;
+  for (const auto& [id, found] : runs) manifests[id] = found.manifest;
   WriteFileAtomically(out / "runs.csv", RunsTable(manifests));
-  return static_cast<int>(runs.size());
+  report.merged = static_cast<int>(runs.size());
+  return report;
+}
+
+int MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir) {
+  return MergeRunFolders(dirs, out_dir).merged;
 }
 
 bool RerunAndCompare(const std::string& run_dir, std::string* report) {
   const fs::path dir = run_dir;
+  const RunInspection stored = InspectRun(run_dir);
+  if (stored.state == RunInspection::State::kDamaged) {
+    throw DamagedRunsError(fmt::format("rerun: the stored run '{}' is damaged: {}", run_dir, stored.problem),
+                           {stored.problem});
+  }
+  if (stored.state == RunInspection::State::kFailed) {
+    *report = fmt::format("  the stored run failed ({}): nothing to compare\n", stored.problem);
+    return false;
+  }
   const Config config = LoadConfig((dir / "config.toml").string());
-  const fs::path tmp = fs::temp_directory_path() /
-                       fmt::format("tunebench-rerun-{}-{}", ::getpid(), RunId(config));
-  fs::remove_all(tmp);
-  RunTuning(config, tmp.string(), "rerun");
+  std::string tmp_name = (fs::temp_directory_path() / "tunebench-rerun-XXXXXX").string();
+  if (::mkdtemp(tmp_name.data()) == nullptr) {
+    throw std::runtime_error(fmt::format("rerun: cannot create a temporary folder '{}': {}", tmp_name,
+                                         std::strerror(errno)));
+  }
+  const fs::path tmp = tmp_name;
   bool identical = true;
   std::ostringstream s;
-  for (const char* file : {"config.toml", "experiments.csv", "iterations.csv"}) {
-    auto read = [](const fs::path& p) {
-      std::ifstream in(p, std::ios::binary);
-      return std::string(std::istreambuf_iterator<char>(in), {});
-    };
-    const std::string a = read(dir / file), b = read(tmp / file);
-    const bool same = !a.empty() && a == b;
-    identical = identical && same;
-    s << fmt::format("  {:16s} {} ({} bytes)\n", file, same ? "identical" : "DIFFERS", a.size());
+  try {
+    RunTuning(config, tmp.string(), "rerun");
+    for (const std::string& file : kRunDataFiles) {
+      auto read = [](const fs::path& p) {
+        std::ifstream in(p, std::ios::binary);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+      };
+      const std::string a = read(dir / file), b = read(tmp / file);
+      const bool same = !a.empty() && a == b;
+      identical = identical && same;
+      s << fmt::format("  {:16s} {} ({} bytes)\n", file, same ? "identical" : "DIFFERS", a.size());
+    }
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove_all(tmp, ignored);
+    throw;
   }
-  fs::remove_all(tmp);
+  std::error_code ignored;
+  fs::remove_all(tmp, ignored);
   *report = s.str();
   return identical;
 }

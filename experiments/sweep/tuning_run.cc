@@ -97,15 +97,143 @@ std::string RunId(const Config& config) {
   return fmt::format("{:016x}", h);
 }
 
-bool IsCompleteRun(const std::string& run_dir) {
-  std::ifstream in(fs::path(run_dir) / "manifest.json");
-  if (!in) return false;
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    return j.value("status", "") == "complete";
-  } catch (const std::exception&) {
-    return false;
+namespace {
+
+constexpr std::size_t kMaxManifestBytes = std::size_t{4} << 20;
+
+bool IsStringArray(const nlohmann::json& v) {
+  if (!v.is_array()) return false;
+  for (const auto& item : v) {
+    if (!item.is_string()) return false;
   }
+  return true;
+}
+bool IsNumberOrNull(const nlohmann::json& v) { return v.is_null() || v.is_number(); }
+bool IsCount(const nlohmann::json& v) {
+  return v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0);
+}
+
+// The first problem of a complete run's manifest, or "".
+std::string ManifestProblem(const nlohmann::json& m) {
+  auto need = [&](const char* key, bool ok, const char* expected) -> std::string {
+    if (!m.contains(key)) return fmt::format("manifest.json: field '{}' is missing", key);
+    if (!ok) return fmt::format("manifest.json: field '{}' = {} is not {}", key, m[key].dump().substr(0, 60), expected);
+    return "";
+  };
+  for (const std::string& p :
+       {need("run_id", m.contains("run_id") && m["run_id"].is_string(), "a string"),
+        need("tuner", m.contains("tuner") && m["tuner"].is_string(), "a string"),
+        need("gain_names", m.contains("gain_names") && IsStringArray(m["gain_names"]), "an array of strings"),
+        need("axes", m.contains("axes") && m["axes"].is_object(), "an object"),
+        need("result", m.contains("result") && m["result"].is_object(), "an object"),
+        need("files", m.contains("files") && m["files"].is_object(), "an object")}) {
+    if (!p.empty()) return p;
+  }
+  for (const auto& [k, v] : m["axes"].items()) {
+    if (!v.is_string()) return fmt::format("manifest.json: axes.{} = {} is not a string", k, v.dump().substr(0, 60));
+  }
+  const nlohmann::json& r = m["result"];
+  auto field = [&](const char* key, bool ok, const char* expected) -> std::string {
+    if (!r.contains(key)) return fmt::format("manifest.json: field 'result.{}' is missing", key);
+    if (!ok) return fmt::format("manifest.json: field 'result.{}' = {} is not {}", key, r[key].dump().substr(0, 60), expected);
+    return "";
+  };
+  for (const std::string& p :
+       {field("reason", r.contains("reason") && r["reason"].is_string(), "a string"),
+        field("experiments", r.contains("experiments") && IsCount(r["experiments"]), "an integer >= 0"),
+        field("iterations", r.contains("iterations") && r["iterations"].is_number_integer(), "an integer"),
+        field("best_J", r.contains("best_J") && IsNumberOrNull(r["best_J"]), "a number or null"),
+        field("final_J", r.contains("final_J") && IsNumberOrNull(r["final_J"]), "a number or null"),
+        field("best_gains", r.contains("best_gains") && r["best_gains"].is_object(), "an object")}) {
+    if (!p.empty()) return p;
+  }
+  for (const auto& name : m["gain_names"]) {
+    const std::string g = name.get<std::string>();
+    const nlohmann::json& best = r["best_gains"];
+    if (!best.contains(g)) return fmt::format("manifest.json: result.best_gains has no gain '{}'", g);
+    if (!IsNumberOrNull(best[g])) {
+      return fmt::format("manifest.json: result.best_gains.{} = {} is not a number or null", g, best[g].dump().substr(0, 60));
+    }
+  }
+  if (r.contains("message") && !r["message"].is_string()) return "manifest.json: field 'result.message' is not a string";
+  for (const std::string& file : kRunDataFiles) {
+    const nlohmann::json& f = m["files"];
+    if (!f.contains(file) || !f[file].is_object() || !f[file].contains("bytes") ||
+        !IsCount(f[file]["bytes"]) || !f[file].contains("fnv1a64") ||
+        !f[file]["fnv1a64"].is_string() || f[file]["fnv1a64"].get<std::string>().size() != 16) {
+      return fmt::format("manifest.json: files.{} is missing or not {{\"bytes\": n, \"fnv1a64\": "
+                         "\"16 hex digits\"}} (written by an older tunebench? sweep again to redo it)", file);
+    }
+  }
+  return "";
+}
+
+nlohmann::json FileEntry(const std::string& content) {
+  return {{"bytes", content.size()}, {"fnv1a64", Fnv1a64Hex(content)}};
+}
+
+}  // namespace
+
+RunInspection InspectRun(const std::string& run_dir, const std::string& expected_run_id) {
+  RunInspection out;
+  const fs::path dir = run_dir;
+  auto damaged = [&](std::string problem) {
+    out.state = RunInspection::State::kDamaged;
+    out.problem = std::move(problem);
+    return out;
+  };
+  std::string text, error;
+  if (!ReadInputFile((dir / "manifest.json").string(), kMaxManifestBytes, &text, &error)) {
+    std::error_code ec;
+    if (!fs::exists(fs::symlink_status(dir / "manifest.json", ec))) {
+      return damaged("manifest.json: missing (the run was interrupted, or is running)");
+    }
+    return damaged("manifest.json: " + error);
+  }
+  nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (m.is_discarded()) return damaged("manifest.json: not valid JSON (truncated or damaged)");
+  if (!m.is_object()) return damaged("manifest.json: not a JSON object");
+  if (!m.contains("status") || !m["status"].is_string()) {
+    return damaged("manifest.json: field 'status' is missing or not a string");
+  }
+  const std::string status = m["status"].get<std::string>();
+  if (m.contains("run_id") && m["run_id"].is_string() && !expected_run_id.empty() &&
+      m["run_id"].get<std::string>() != expected_run_id) {
+    return damaged(fmt::format("manifest.json: run_id '{}' is not the folder's run id '{}'",
+                               m["run_id"].get<std::string>(), expected_run_id));
+  }
+  if (status == "failed") {
+    out.state = RunInspection::State::kFailed;
+    out.problem = m.contains("error") && m["error"].is_string() ? m["error"].get<std::string>()
+                                                                 : std::string("(no error recorded)");
+    out.manifest = std::move(m);
+    return out;
+  }
+  if (status != "complete") {
+    return damaged(fmt::format("manifest.json: status '{}' is neither \"complete\" nor \"failed\"", status));
+  }
+  if (const std::string p = ManifestProblem(m); !p.empty()) return damaged(p);
+  for (const std::string& file : kRunDataFiles) {
+    std::string hex, why;
+    std::uintmax_t bytes = 0;
+    if (!Fnv1a64HexOfFile(dir / file, &hex, &bytes, &why)) return damaged(file + ": " + why);
+    const auto& want = m["files"][file];
+    if (bytes != want["bytes"].get<std::uintmax_t>()) {
+      return damaged(fmt::format("{}: {} bytes, the manifest records {} (truncated or changed)",
+                                 file, bytes, want["bytes"].get<std::uintmax_t>()));
+    }
+    if (hex != want["fnv1a64"].get<std::string>()) {
+      return damaged(fmt::format("{}: checksum {} differs from the manifest's {} (changed or damaged)",
+                                 file, hex, want["fnv1a64"].get<std::string>()));
+    }
+  }
+  out.state = RunInspection::State::kComplete;
+  out.manifest = std::move(m);
+  return out;
+}
+
+bool IsCompleteRun(const std::string& run_dir) {
+  return InspectRun(run_dir).state == RunInspection::State::kComplete;
 }
 
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir, const std::string& command,
@@ -147,10 +275,21 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   result.best_rho = problem.best_rho();
 
   const fs::path dir = run_dir;
-  WriteFileAtomically(dir / "config.toml", ToToml(config));
-  WriteFileAtomically(dir / "experiments.csv", log.str());
-  WriteFileAtomically(dir / "iterations.csv",
-                      IterationsCsv(result.run_id, tuner->name(), setup.gains.names, summary));
+  // A stale manifest must not vouch for the new files while they are being replaced.
+  {
+    std::error_code ec;
+    if (fs::is_regular_file(fs::symlink_status(dir / "manifest.json", ec))) fs::remove(dir / "manifest.json", ec);
+  }
+  const std::string config_text = ToToml(config);
+  const std::string experiments_text = log.str();
+  const std::string iterations_text =
+      IterationsCsv(result.run_id, tuner->name(), setup.gains.names, summary);
+  WriteFileAtomically(dir / "config.toml", config_text);
+  WriteFileAtomically(dir / "experiments.csv", experiments_text);
+  WriteFileAtomically(dir / "iterations.csv", iterations_text);
+  manifest["files"] = {{"config.toml", FileEntry(config_text)},
+                       {"experiments.csv", FileEntry(experiments_text)},
+                       {"iterations.csv", FileEntry(iterations_text)}};
   manifest["tuner"] = tuner->name();
   manifest["controller"] = setup.controller->name();
   manifest["gain_names"] = setup.gains.names;

@@ -3,15 +3,19 @@
 //   RUN_DIR/config.toml       the effective configuration (reads back to the same run)
 //   RUN_DIR/experiments.csv   one row per experiment (tidy, long format)
 //   RUN_DIR/iterations.csv    one row per tuner iteration
-//   RUN_DIR/manifest.json     build, versions, seeds, host, times, exit status — written last
+//   RUN_DIR/manifest.json     build, versions, seeds, host, times, exit status, and the size and
+//                             FNV-1a checksum of each data file ("files") — written last
 //
-// Every file is written atomically, and the manifest last, so a run folder with a manifest of
-// status "complete" is a finished run (what resume looks for).
+// Every file is written atomically, and the manifest last (an old manifest is removed first), so
+// a run folder whose manifest has status "complete" and whose data files match the sizes and
+// checksums it records is a finished run (what resume, merge and rerun look for).
 #pragma once
 
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "experiments/config/config.h"
 
@@ -40,7 +44,29 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir,
                           const std::string& command = "tune",
                           const std::vector<std::pair<std::string, std::string>>& axes = {});
 
-// True when run_dir holds a complete run (manifest with status "complete").
+// The data files of a run folder whose checksums the manifest records.
+inline const std::vector<std::string> kRunDataFiles = {"config.toml", "experiments.csv",
+                                                       "iterations.csv"};
+
+// What a run folder holds, as resume, merge and rerun see it.
+struct RunInspection {
+  enum class State { kComplete, kFailed, kDamaged };
+  State state = State::kDamaged;
+  // kDamaged: the file and what is wrong with it ("experiments.csv: 120 bytes, the manifest
+  // records 4711 (truncated or changed)"); kFailed: the error the run recorded.
+  std::string problem;
+  nlohmann::json manifest;  // kComplete: validated (every field merge reads has its type)
+};
+
+// Checks run_dir: manifest.json is a regular file of valid JSON with status "complete" (or
+// "failed", as a sweep records a run that could not start) and every field of the right type
+// (run_id, tuner, gain_names, axes, result{reason, experiments, iterations, best_J, final_J,
+// best_gains}, files); and each data file is a regular file of the size and checksum recorded.
+// A folder with no manifest (interrupted, or still running) is kDamaged. expected_run_id: the
+// run id the folder must hold (its name in a sweep), or empty.
+RunInspection InspectRun(const std::string& run_dir, const std::string& expected_run_id = "");
+
+// True when InspectRun finds a complete, undamaged run.
 bool IsCompleteRun(const std::string& run_dir);
 
 }  // namespace tunebench

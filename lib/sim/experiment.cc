@@ -53,7 +53,13 @@ bool SimulationOptions::IsValid(std::string* error) const {
 
 int NumSamples(double period, double sample_time) {
   // floor(Tp/T), but 1.0/0.1 = 9.999… must give 10: allow a relative rounding slack.
-  return static_cast<int>(std::floor(period / sample_time * (1.0 + 1e-12)));
+  const double n = std::floor(period / sample_time * (1.0 + 1e-12));
+  // Range-checked before the cast (a double beyond int's range is undefined behaviour): NaN and
+  // negative give 0 (no sample), anything above INT_MAX saturates (config validation refuses
+  // N > 1e7 long before, naming the keys).
+  if (!(n >= 0)) return 0;
+  if (n >= static_cast<double>(std::numeric_limits<int>::max())) return std::numeric_limits<int>::max();
+  return static_cast<int>(n);
 }
 
 namespace {
