@@ -20,6 +20,10 @@ option(TUNEBENCH_SANITIZE "Build with -fsanitize=address,undefined,float-cast-ov
 if(TUNEBENCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
+  # Under ASan, Eigen switches to its own aligned allocator, which frees memory that the
+  # prebuilt libpagmo/libceres allocated with plain malloc (a false heap-buffer-overflow); ASan's
+  # malloc is 16-byte aligned, so keep Eigen's normal allocation, as those libraries use.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 

@@ -253,6 +253,8 @@ TEST(CheckOutputDirTest, NamesThePathAndTheReasonAndCreatesNothing) {
   ASSERT_EQ(::mkfifo((dir / "runs.csv").c_str(), 0600), 0);
   EXPECT_THAT(ErrorOf<OutputError>([&] { CheckOutputDir(dir.path().string(), {"runs.csv"}); }),
               HasSubstr("FIFO"));
+  EXPECT_THAT(ErrorOf<OutputError>([&] { CheckOutputDir(dir.path().string() + "/", {"runs.csv"}); }),
+              HasSubstr("FIFO"));
   EXPECT_THAT(ErrorOf<OutputError>([&] { CheckOutputFile((dir / "runs.csv").string()); }),
               HasSubstr((dir / "runs.csv").string()));
   fs::create_directory(dir / "folder");

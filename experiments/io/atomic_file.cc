@@ -226,8 +226,9 @@ void WriteFileAtomically(const fs::path& path, const std::string& content) {
 void CheckOutputDir(const std::string& dir, const std::vector<std::string>& files) {
   const std::string what = fmt::format("the output folder '{}'", dir);
   std::error_code ec;
-  const fs::path wanted = fs::absolute(dir.empty() ? fs::path(".") : fs::path(dir), ec).lexically_normal();
+  fs::path wanted = fs::absolute(dir.empty() ? fs::path(".") : fs::path(dir), ec).lexically_normal();
   if (ec) throw OutputError(fmt::format("cannot write to {}: {}", what, ec.message()));
+  if (wanted.filename().empty() && wanted.has_relative_path()) wanted = wanted.parent_path();  // "a/b/"
   // The nearest part of the path that exists must be a folder we may write into.
   fs::path existing = wanted;
   struct stat st {};
