@@ -59,4 +59,8 @@ if(TUNEBENCH_BUILD_TESTS)
   add_test(NAME slurm_cluster
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm_test.sh $<TARGET_FILE:tunebench>)
   set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  # notebooks-data/tunebench.ipynb executed headless on small outputs; prints SKIPPED without
+  # jupyter-nbconvert.
+  add_test(NAME notebook
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/notebook_test.sh $<TARGET_FILE:tunebench>)
 endif()

@@ -21,6 +21,7 @@ add_library(tunebench_experiments
   suite/truth.cc
   studies/landscape.cc
   studies/reproduce.cc
+  studies/verdict.cc
   sweep/sweep.cc
   sweep/tuning_run.cc
   tuner_registry.cc

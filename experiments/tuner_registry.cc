@@ -59,6 +59,16 @@ TunerRegistry& TunerRegistry::Global() {
     auto* r = new TunerRegistry;
     r->Register("ift", "iterative feedback tuning, Gauss–Newton, gains [kp, kd] ([tuner.ift])",
                 MakeIft);
+    r->Register("ift-p1", "IFT with the step-size study's best schedule γ_k = 10/k (p = 1, a = 10; "
+                "the rest from [tuner.ift])",
+                [](const Config& c) -> std::unique_ptr<Tuner> {
+                  return std::make_unique<IftTuner>(IftTuner::P1Variant(c.tuner.ift), "ift-p1");
+                });
+    r->Register("ift-lm", "IFT with a Levenberg–Marquardt-damped Gauss–Newton step and "
+                "backtracking on the measured J (p = 0, a = 1; the rest from [tuner.ift])",
+                [](const Config& c) -> std::unique_ptr<Tuner> {
+                  return std::make_unique<IftTuner>(IftTuner::LmVariant(c.tuner.ift), "ift-lm");
+                });
     // The registry name is each tuner's name(), so tables and summaries line up.
     for (const char* algorithm : {"LN_BOBYQA", "LN_COBYLA", "LN_NELDERMEAD", "LN_SBPLX",
                                   "GN_DIRECT_L", "GN_CRS2_LM"}) {

@@ -12,10 +12,11 @@ add_library(tunebench_lib
   sim/trace.cc
   sim/experiment.cc
   sim/cost.cc
+  sim/batch.cc
 )
 target_include_directories(tunebench_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_lib PUBLIC Eigen3::Eigen Boost::headers fmt::fmt
-                      PRIVATE tunebench_warnings)
+                      PRIVATE tunebench_warnings TBB::tbb)  # TBB: sim/batch.cc
 
 # The experiment loop moves 2-to-4-element vectors between virtual calls (M, Q, q̈, the RK4
 # stages). GCC's SLP vectoriser turns the consumers of those into 16-byte loads of values the

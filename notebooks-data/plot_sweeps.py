@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Figures of the ablation studies (experiments/study-files/*.toml) from merged sweep CSVs.
 
     /usr/bin/python3 notebooks-data/plot_sweeps.py STUDY_NAME DIR [LANDSCAPE_DIR]
@@ -6,11 +6,12 @@
 (/usr/bin/python3: Debian's Python, which has python3-matplotlib and python3-pandas.)
 
 STUDY_NAME is step_size, lambda, noise or injection_scale (any other name gets a generic figure
-of the final J against the first numeric axis); DIR holds the merged runs.csv and
+of the final J against the numeric axis with the most values); DIR holds the merged runs.csv and
 iterations.csv (`tunebench sweep STUDY --out DIR && tunebench merge DIR`); LANDSCAPE_DIR holds
 `tunebench landscape --out LANDSCAPE_DIR` (landscape.csv, landscape.json) for J* and ρ*.
-The figure is written to DIR/STUDY_NAME.png (atomically) and a small summary table to
-DIR/STUDY_NAME_summary.csv.
+The figure is written to DIR/STUDY_NAME.pdf and DIR/STUDY_NAME.png (300 dpi, atomically; the
+style of plotting.py) and a small summary table to DIR/STUDY_NAME_summary.csv. Repetitions of a
+setting are drawn as a band: the median line and the min–max band over them.
 
 The noise and injection_scale figures also call the tunebench program (the environment
 variable TUNEBENCH, else build/tunebench beside this folder, else `tunebench` on PATH) to
@@ -24,7 +25,8 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
-from plotting import save  # first: it selects the non-interactive backend
+import plotting  # first: it selects the backend and the style
+from plotting import save
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -91,12 +93,26 @@ def true_J(binary, gains):
     return np.array([r["J"] for r in res])
 
 
-def band(ax, x, g, col, label, colour, marker="o"):
-    """Median line and min–max band of g[col] grouped by g[x]."""
+def band(ax, x, g, col, label, colour, marker="o", **style):
+    """Median line and min–max band of g[col] grouped by g[x] (over the repetitions of each
+    setting: no zig-zag through them)."""
     q = g.groupby(x)[col].agg(["median", "min", "max"]).sort_index()
-    line, = ax.plot(q.index, q["median"], marker=marker, ms=4, label=label, color=colour)
-    ax.fill_between(q.index, q["min"], q["max"], color=line.get_color(), alpha=0.18)
+    line, = ax.plot(q.index, q["median"], marker=marker, label=label, color=colour, **style)
+    if (q["max"] > q["min"]).any():
+        ax.fill_between(q.index, q["min"], q["max"], color=line.get_color(), alpha=0.18, lw=0)
     return q
+
+
+C = plotting.PALETTE[1:]  # Okabe–Ito without black (black is for references: J*, fronts)
+DASHED = (0, (5, 2))
+
+
+def label_axis(key):
+    """Mathtext for the study axes' keys."""
+    return {"tuner.ift.step_a": r"step size $a$ ($\gamma_k = a/k^p$)",
+            "cost.lambda": r"$\lambda$",
+            "noise.sigma_y": r"$\sigma_y = \sigma_{\dot y}$",
+            "tuner.ift.injection_scale": r"injection scale $s$ ($r^2 = -s\,y^1$)"}.get(key, key)
 
 
 # ---------------------------------------------------------------------------------- studies
@@ -105,29 +121,26 @@ def step_size(folder, land, meta):
     runs, iters = load(folder)
     runs["J8"] = J_at_iteration(iters, runs, 8)
     runs["J50"] = runs["final_J"]
+    last = int(runs["final_iteration"].median())
     js = J_star(land, meta)
     starts = list(dict.fromkeys(runs["tuner.initial_gains"]))
-    fig, axs = plt.subplots(1, len(starts), figsize=(5 * len(starts), 4.3), sharey=True)
-    axs = np.atleast_1d(axs)
-    colours = plt.cm.tab10.colors
+    a = "tuner.ift.step_a"
+    fig, axs = plotting.subplots(1, len(starts), height=2.5, sharey=True)
+    axs = axs[0]
     for ax, rho0 in zip(axs, starts):
         g = runs[runs["tuner.initial_gains"] == rho0]
         for i, (p, gp) in enumerate(g.groupby("tuner.ift.step_p")):
-            gp = gp.sort_values("tuner.ift.step_a")
-            ax.plot(gp["tuner.ift.step_a"], gp["J8"], ls="--", marker="o", ms=3,
-                    color=colours[i], label=f"p = {p}, 8 iterations")
-            ax.plot(gp["tuner.ift.step_a"], gp["J50"], ls="-", marker="s", ms=3,
-                    color=colours[i], label=f"p = {p}, 50 iterations")
+            band(ax, a, gp, "J8", f"$p = {p}$, 8 iterations", C[i], marker="o", ls=DASHED)
+            band(ax, a, gp, "J50", f"$p = {p}$, {last} iterations", C[i], marker="s")
         if js:
-            ax.axhline(js, color="k", lw=0.8, ls=":", label=f"J* = {js:.4g}")
+            ax.axhline(js, color="k", lw=0.8, ls=":", label=f"$J^* = {js:.4g}$")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("step size a  (γ_k = a / k^p)")
-        ax.set_title(f"ρ0 = [{rho0[0]:g}, {rho0[1]:g}]")
-        ax.grid(alpha=0.3, which="both")
-    axs[0].set_ylabel("J at the iterate")
-    axs[0].legend(fontsize=7)
-    fig.suptitle("IFT step-size schedule: J after 8 (dashed) and 50 (solid) iterations")
+        ax.set_xlabel(label_axis(a))
+        ax.set_title(rf"$\rho_0 = [{rho0[0]:g}, {rho0[1]:g}]$")
+        ax.grid(which="minor", alpha=0.1)
+    axs[0].set_ylabel(r"$J$ at the iterate")
+    plotting.legend_outside(axs[-1])
     save(fig, os.path.join(folder, "step_size.png"))
     cols = ["tuner.initial_gains", "tuner.ift.step_p", "tuner.ift.step_a", "J8", "J50", "best_J"]
     # Experiments to the targets of `tunebench compare`: the first experiment after which the
@@ -164,79 +177,83 @@ def lambda_study(folder, land, meta):
     runs, _ = load(folder)
     lam_key = "cost.lambda"
     lams = np.sort(runs[lam_key].unique())
-    fig, axs = plt.subplots(2, 2, figsize=(13, 9.5))
+    last = int(runs["final_iteration"].median())
+    fig, axs = plotting.subplots(2, 2, height=6.2)
     ax_rho, ax_J, ax_gap, ax_p = axs.ravel()
     sched = runs.groupby(["tuner.ift.step_p", "tuner.ift.step_a"]).groups
-    colours = plt.cm.tab10.colors
     rows = []
     if land is not None:
         tr, ef = land["J_tracking"].to_numpy(), land["J_effort"].to_numpy()
         ok = np.isfinite(tr) & np.isfinite(ef)
         lam_fine = np.logspace(np.log10(lams.min()), np.log10(lams.max()), 101)
         best = [np.nanargmin(np.where(ok, tr + l * ef, np.inf)) for l in lam_fine]
-        ax_rho.plot(lam_fine, land["kp"].to_numpy()[best], "k-", lw=1.5, label="k_P*(λ) (grid)")
-        ax_rho.plot(lam_fine, land["kd"].to_numpy()[best], "k--", lw=1.5, label="k_D*(λ) (grid)")
-        ax_J.plot(lam_fine, (tr + 0 * ef)[best] + lam_fine * ef[best], "k-", lw=1.5,
-                  label="J*(λ) (40×40 grid)")
+        ax_rho.plot(lam_fine, land["kp"].to_numpy()[best], "k-", lw=1.3,
+                    label=r"$k_P^*(\lambda)$ (grid)")
+        ax_rho.plot(lam_fine, land["kd"].to_numpy()[best], color="k", ls=DASHED, lw=1.3,
+                    label=r"$k_D^*(\lambda)$ (grid)")
+        ax_J.plot(lam_fine, (tr + 0 * ef)[best] + lam_fine * ef[best], "k-", lw=1.3,
+                  label=r"$J^*(\lambda)$ (grid)")
         for l in lams:
             i = np.nanargmin(np.where(ok, tr + l * ef, np.inf))
             rows.append({"lambda": l, "grid_J_star": tr[i] + l * ef[i], "grid_kp": land["kp"][i],
                          "grid_kd": land["kd"][i]})
         front = pareto_front(np.where(ok, tr, np.inf), np.where(ok, ef, np.inf))
-        ax_p.scatter(2 * N_SAMPLES * tr[ok], 2 * N_SAMPLES * ef[ok], s=3, color="0.8",
-                     label="grid points")
-        ax_p.plot(2 * N_SAMPLES * tr[front], 2 * N_SAMPLES * ef[front], "k-", lw=1.5,
+        ax_p.scatter(2 * N_SAMPLES * tr[ok], 2 * N_SAMPLES * ef[ok], s=2, color="0.8",
+                     label="grid points", rasterized=True)
+        ax_p.plot(2 * N_SAMPLES * tr[front], 2 * N_SAMPLES * ef[front], "k-", lw=1.3,
                   label="Pareto front (grid)")
     summary = pd.DataFrame(rows)
     cmap = plt.cm.viridis
     norm = plt.matplotlib.colors.LogNorm(lams.min(), lams.max())
     for i, ((p, a), idx) in enumerate(sorted(sched.items())):
-        g = runs.loc[idx].sort_values(lam_key)
-        c = colours[i]
-        lab = f"IFT p = {p}, a = {a:.3g}"
-        ax_rho.plot(g[lam_key], g["final_kp"], "o", color=c, ms=5, label=f"{lab}: k_P")
-        ax_rho.plot(g[lam_key], g["final_kd"], "s", color=c, ms=5, mfc="none",
-                    label=f"{lab}: k_D")
-        ax_J.plot(g[lam_key], g["final_J"], "o-", color=c, ms=4, label=f"{lab}: final J")
+        g = runs.loc[idx]
+        c = C[i]
+        lab = f"IFT $p = {p}$, $a = {a:.3g}$"
+        band(ax_rho, lam_key, g, "final_kp", f"{lab}: $k_P$", c, marker="o")
+        band(ax_rho, lam_key, g, "final_kd", f"{lab}: $k_D$", c, marker="s", mfc="white",
+             ls=DASHED)
+        band(ax_J, lam_key, g, "final_J", f"{lab}: final $J$", c, marker="o")
         mk = "o" if i == 0 else "^"
         ax_p.scatter(2 * N_SAMPLES * g["final_J_tracking"], 2 * N_SAMPLES * g["final_J_effort"],
-                     c=g[lam_key], cmap=cmap, norm=norm, marker=mk, s=40, edgecolor=c,
+                     c=g[lam_key], cmap=cmap, norm=norm, marker=mk, s=30, edgecolor=c,
                      linewidth=1.2, label=f"{lab}: end points", zorder=3)
         if len(summary):
+            # Medians over repetitions (the study has none: λ's runs are noise-free).
+            med = g.groupby(lam_key)[["final_kp", "final_kd", "final_J", "final_J_tracking",
+                                      "final_J_effort"]].median().reset_index()
             summary = summary.merge(
-                g[[lam_key, "final_kp", "final_kd", "final_J", "final_J_tracking",
-                   "final_J_effort"]].rename(columns={lam_key: "lambda"}).add_prefix(
-                       f"p{p}_").rename(columns={f"p{p}_lambda": "lambda"}), on="lambda")
+                med.rename(columns={lam_key: "lambda"}).add_prefix(f"p{p}_").rename(
+                    columns={f"p{p}_lambda": "lambda"}), on="lambda")
     if len(summary):
         for i, p in enumerate(sorted(runs["tuner.ift.step_p"].unique())):
             a = runs[runs["tuner.ift.step_p"] == p]["tuner.ift.step_a"].iloc[0]
             rel = (summary[f"p{p}_final_J"] - summary["grid_J_star"]) / summary["grid_J_star"]
             summary[f"p{p}_rel_gap"] = rel
-            ax_gap.plot(summary["lambda"], rel.abs().clip(lower=1e-4), "o-", ms=4,
-                        color=colours[i], label=f"IFT p = {p}, a = {a:.3g}")
-        ax_gap.set_ylabel("|J_IFT − J*_grid| / J*_grid  (grid: 40×40, not polished)")
-        ax_gap.set_title("IFT's relative gap to the grid optimum")
-        ax_gap.legend(fontsize=8)
+            ax_gap.plot(summary["lambda"], rel.abs().clip(lower=1e-4), "o-",
+                        color=C[i], label=f"IFT $p = {p}$, $a = {a:.3g}$")
+        ax_gap.set_ylabel(r"$|J_\mathrm{IFT} - J^*_\mathrm{grid}|\,/\,J^*_\mathrm{grid}$")
+        ax_gap.set_title("IFT's relative gap to the (unpolished) grid optimum")
+        plotting.legend_outside(ax_gap, where="below", ncol=2)
     for ax in (ax_rho, ax_J, ax_gap):
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("λ")
-        ax.grid(alpha=0.3, which="both")
+        ax.set_xlabel(label_axis(lam_key))
+        ax.grid(which="minor", alpha=0.1)
     ax_rho.set_ylabel("gain")
-    ax_rho.set_title("Optimal gains ρ*(λ) vs IFT's end point")
-    ax_rho.legend(fontsize=7)
-    ax_J.set_ylabel("J")
-    ax_J.set_title("J*(λ) vs IFT's final J (50 iterations)")
-    ax_J.legend(fontsize=7)
+    ax_rho.set_title(r"Optimal gains $\rho^*(\lambda)$ and IFT's end points")
+    plotting.legend_outside(ax_rho, where="below", ncol=2)
+    ax_J.set_ylabel(r"$J$")
+    ax_J.set_title(rf"$J^*(\lambda)$ and IFT's final $J$ ({last} iterations)")
+    plotting.legend_outside(ax_J, where="below")
     ax_p.set_xscale("log")
     ax_p.set_yscale("log")
-    ax_p.set_xlabel("tracking energy Σ‖ỹ_k‖²")
-    ax_p.set_ylabel("effort energy Σ‖w_k‖²")
-    ax_p.set_title("Tracking vs effort: Pareto front and IFT's end points")
-    ax_p.grid(alpha=0.3, which="both")
-    ax_p.legend(fontsize=7, loc="upper right")
+    ax_p.set_xlabel(r"tracking energy $\Sigma_k \|\tilde y_k\|^2$")
+    ax_p.set_ylabel(r"effort energy $\Sigma_k \|w_k\|^2$")
+    ax_p.set_title("Tracking against effort")
+    ax_p.grid(which="minor", alpha=0.1)
+    ax_p.legend(loc="upper left")  # the corner no (tracking, effort) pair reaches
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=ax_p, label="λ")
+    fig.colorbar(sm, ax=ax_p, label=r"$\lambda$")
     save(fig, os.path.join(folder, "lambda.png"))
     (summary if len(summary) else runs).to_csv(os.path.join(folder, "lambda_summary.csv"),
                                                index=False)
@@ -271,16 +288,20 @@ def noise(folder, land, meta):
     g1 = iters[iters["iteration"] == 1].set_index("run_id")
     runs["g_kp"] = runs["run_id"].map(g1["grad_kp"])
     runs["g_kd"] = runs["run_id"].map(g1["grad_kd"])
-    fig, axs = plt.subplots(1, 3, figsize=(16, 4.5))
-    colours = {"always": plt.cm.tab10.colors[0], "never": plt.cm.tab10.colors[3]}
+    last = int(runs["final_iteration"].median())
+    fig, axs = plotting.subplots(1, 3, height=3.0)
+    axs = axs[0]
+    colours = {"always": plotting.OKABE_ITO["blue"], "never": plotting.OKABE_ITO["vermillion"]}
+    markers = {"always": "o", "never": "s"}
     names = {"always": "3 experiments (unbiased)", "never": "2 experiments (shortcut)"}
     rows = []
     for mode, g in runs.groupby("tuner.ift.third_experiment"):
         ref = g[g["sigma"] == 0][["g_kp", "g_kd"]].mean().to_numpy()
         g = g.copy()
         g["grad_err"] = np.hypot(g["g_kp"] - ref[0], g["g_kd"] - ref[1]) / np.hypot(*ref)
-        band(axs[0], "sigma", g, "gap" if js else "true_J", names[mode], colours[mode])
-        band(axs[1], "sigma", g, "grad_err", names[mode], colours[mode])
+        band(axs[0], "sigma", g, "gap" if js else "true_J", names[mode], colours[mode],
+             marker=markers[mode])
+        band(axs[1], "sigma", g, "grad_err", names[mode], colours[mode], marker=markers[mode])
         for s, gs in g.groupby("sigma"):
             mean = gs[["g_kp", "g_kd"]].mean().to_numpy()
             rows.append({"third_experiment": mode, "sigma": s, "runs": len(gs),
@@ -291,26 +312,27 @@ def noise(folder, land, meta):
                          "grad_err_median": gs["grad_err"].median(),
                          "grad_bias": np.hypot(*(mean - ref)) / np.hypot(*ref)})
         sub = g[g["sigma"] > 0]
-        axs[2].scatter(sub["g_kp"], sub["g_kd"], s=10 + 6000 * sub["sigma"], alpha=0.5,
-                       color=colours[mode], label=f"{names[mode]} (size ∝ σ)")
-        axs[2].plot(*ref, "*", color=colours[mode], ms=14, mec="k",
-                    label=f"{names[mode]}, σ = 0")
+        axs[2].scatter(sub["g_kp"], sub["g_kd"], s=4 + 2000 * sub["sigma"], alpha=0.5,
+                       color=colours[mode], marker=markers[mode], lw=0,
+                       label=rf"{names[mode]} (size $\propto \sigma$)")
+        axs[2].plot(*ref, "*", color=colours[mode], ms=10, mec="k", mew=0.6, ls="none",
+                    label=rf"{names[mode]}, $\sigma = 0$")
     summary = pd.DataFrame(rows)
     for ax in axs[:2]:
         ax.set_xscale("symlog", linthresh=1e-3)
         ax.set_yscale("log")
-        ax.set_xlabel("σ_y = σ_ẏ")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
-    axs[0].set_ylabel("noise-free J(final gains) − J*" if js else "noise-free J(final gains)")
-    axs[0].set_title("IFT after 20 iterations: median and min–max over repetitions")
-    axs[1].set_ylabel("‖ĝ − g(σ=0)‖ / ‖g(σ=0)‖")
-    axs[1].set_title("Gradient estimate at ρ0: relative error")
-    axs[2].set_xlabel("estimated ∂J/∂k_P at ρ0")
-    axs[2].set_ylabel("estimated ∂J/∂k_D at ρ0")
-    axs[2].set_title("Gradient estimates at ρ0 (all σ > 0, all repetitions)")
-    axs[2].grid(alpha=0.3)
-    axs[2].legend(fontsize=7)
+        ax.set_xlabel(label_axis("noise.sigma_y"))
+        ax.grid(which="minor", alpha=0.1)
+    axs[0].set_ylabel(r"noise-free $J$(final gains) $- J^*$" if js
+                      else r"noise-free $J$(final gains)")
+    axs[0].set_title(f"IFT after {last} iterations")
+    axs[1].set_ylabel(r"$\|\hat g - g_{\sigma=0}\|\,/\,\|g_{\sigma=0}\|$")
+    axs[1].set_title(r"Gradient estimate at $\rho_0$: relative error")
+    axs[2].set_xlabel(r"estimated $\partial J/\partial k_P$ at $\rho_0$")
+    axs[2].set_ylabel(r"estimated $\partial J/\partial k_D$ at $\rho_0$")
+    axs[2].set_title(r"Gradient estimates at $\rho_0$ ($\sigma > 0$)")
+    for ax in axs:
+        plotting.legend_outside(ax, where="below")
     save(fig, os.path.join(folder, "noise.png"))
     summary.to_csv(os.path.join(folder, "noise_summary.csv"), index=False)
 
@@ -323,12 +345,13 @@ def injection_scale(folder, land, meta):
     runs["sigma"] = runs["noise.sigma_y"] if "noise.sigma_y" in runs else 0.0
     binary = tunebench_binary()
     ncols = 2 if binary else 1
-    fig, axs = plt.subplots(1, ncols, figsize=(6.5 * ncols, 4.5))
-    axs = np.atleast_1d(axs)
-    colours = plt.cm.tab10.colors
+    last = int(runs["final_iteration"].median())
+    fig, axs = plotting.subplots(1, ncols, width=3.6 * ncols, height=2.9)
+    axs = axs[0]
     rows = []
     for i, (s, g) in enumerate(runs.groupby("sigma")):
-        band(axs[0], key, g, "gap" if js else "true_J", f"σ_y = σ_ẏ = {s:g}", colours[i])
+        band(axs[0], key, g, "gap" if js else "true_J",
+             rf"$\sigma_y = \sigma_{{\dot y}} = {s:g}$", C[i], marker="os^vD"[i % 5])
         for v, gv in g.groupby(key):
             rows.append({"sigma": s, "injection_scale": v, "runs": len(gv),
                          "experiments": gv["experiments"].median(),
@@ -337,16 +360,17 @@ def injection_scale(folder, land, meta):
                          "final_kd_median": gv["final_kd"].median()})
     axs[0].set_xscale("log")
     axs[0].set_yscale("log")
-    axs[0].set_xlabel("injection scale s  (r² = −s·y¹)")
-    axs[0].set_ylabel("noise-free J(final gains) − J*" if js else "noise-free J(final gains)")
-    axs[0].set_title("IFT after 50 iterations: median and min–max over repetitions")
-    axs[0].grid(alpha=0.3, which="both")
-    axs[0].legend(fontsize=8)
+    axs[0].set_xlabel(label_axis(key))
+    axs[0].set_ylabel(r"noise-free $J$(final gains) $- J^*$" if js
+                      else r"noise-free $J$(final gains)")
+    axs[0].set_title(f"IFT after {last} iterations")
+    axs[0].grid(which="minor", alpha=0.1)
+    plotting.legend_outside(axs[0], where="below")
     summary = pd.DataFrame(rows)
     if binary:
         scales = np.logspace(-4, 0, 13)
         # Not ρ*: there ∇J ≈ 0 and the relative error is meaningless.
-        points = [(40.0, 0.1, "ρ0 = [40, 0.1]"), (20.0, 0.5, "ρ = [20, 0.5]")]
+        points = [(40.0, 0.1, r"$\rho_0 = [40, 0.1]$"), (20.0, 0.5, r"$\rho = [20, 0.5]$")]
         grad_rows = []
         for j, (kp, kd, lab) in enumerate(points):
             with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
@@ -354,56 +378,74 @@ def injection_scale(folder, land, meta):
                     [binary, "gradient", "--kp", repr(kp), "--kd", repr(kd),
                      "--injection-scale", repr(float(s)), "--json"]), scales))
             err = [r["relative_error"] for r in res]
-            axs[1].plot(scales, err, "o-", ms=4, color=colours[j + 2], label=lab)
+            axs[1].plot(scales, err, marker="os"[j], color=C[j + 2], label=lab)
             grad_rows += [{"point": lab, "injection_scale": s, "relative_error": e,
                            "ift_kp": r["ift"][0], "ift_kd": r["ift"][1], "fd_kp": r["fd"][0],
                            "fd_kd": r["fd"][1]} for s, e, r in zip(scales, err, res)]
         axs[1].set_xscale("log")
         axs[1].set_yscale("log")
-        axs[1].set_xlabel("injection scale s")
-        axs[1].set_ylabel("‖g_IFT − g_FD‖ / ‖g_FD‖")
-        axs[1].set_title("Noise-free IFT gradient vs central differences")
-        axs[1].grid(alpha=0.3, which="both")
-        axs[1].legend(fontsize=8)
+        axs[1].set_xlabel(r"injection scale $s$")
+        axs[1].set_ylabel(r"$\|g_\mathrm{IFT} - g_\mathrm{FD}\|\,/\,\|g_\mathrm{FD}\|$")
+        axs[1].set_title("Noise-free IFT gradient against central differences")
+        axs[1].grid(which="minor", alpha=0.1)
+        plotting.legend_outside(axs[1], where="below")
         pd.DataFrame(grad_rows).to_csv(os.path.join(folder, "injection_scale_gradient.csv"),
                                        index=False)
     save(fig, os.path.join(folder, "injection_scale.png"))
     summary.to_csv(os.path.join(folder, "injection_scale_summary.csv"), index=False)
 
 
-def generic(name, folder, land, meta):
-    """Any other study: final J against the first numeric axis, one line per other setting."""
-    runs, _ = load(folder)
+def _value_text(column, text):
+    """An axis value as its legend shows it: gain vectors as [40, 0.1]."""
+    for value in column.unique():
+        if str(value) == text and isinstance(value, tuple):
+            return "[" + ", ".join(f"{x:g}" for x in value) + "]"
+    return text
+
+
+def generic_figure(runs, name, js=None):
+    """Any study: the final J against its numeric axis with the most values (the first of
+    those), one band (median, min–max over repetitions) per setting of the other axes. runs: the
+    merged runs.csv, with final_J."""
     axis_keys = [k for k in runs.columns if "." in k]
     numeric = [k for k in axis_keys if pd.api.types.is_numeric_dtype(runs[k])]
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, axes = plotting.subplots(1, 1, height=2.6)
+    ax = axes[0, 0]
     if numeric:
-        x = numeric[0]
+        x = max(numeric, key=lambda k: (runs[k].nunique(), -numeric.index(k)))
         # Keys zipped with x (one value per value of x and back) are not other settings.
         others = [k for k in axis_keys if k != x and not (
             runs.groupby(x)[k].nunique().max() == 1 and runs.groupby(k)[x].nunique().max() == 1)]
         keys = [runs[k].astype(str) for k in others]
         groups = runs.groupby(keys if len(keys) > 1 else keys[0]) if keys else [("", runs)]
-        for lab, g in groups:
-            g = g.sort_values(x)
-            ax.plot(g[x], g["final_J"], "o-", ms=4, label=str(lab))
-        ax.set_xlabel(x)
+        for i, (values, g) in enumerate(groups):
+            values = values if isinstance(values, tuple) else (values,)
+            lab = ", ".join(f"{k.rsplit('.', 1)[-1]} = {_value_text(runs[k], v)}"
+                            for k, v in zip(others, values))
+            band(ax, x, g, "final_J", lab or "final J", plotting.PALETTE[i % 8],
+                 marker="os^vDPX*"[i % 8], ls=["-", DASHED][(i // 8) % 2])
+        ax.set_xlabel(label_axis(x))
         if (runs[x] > 0).all():
             ax.set_xscale("log")
     else:
         labels = runs[axis_keys].astype(str).agg("; ".join, axis=1) if axis_keys else runs.run_id
-        ax.bar(range(len(runs)), runs["final_J"])
+        ax.bar(range(len(runs)), runs["final_J"], color=plotting.PALETTE[4])
         ax.set_xticks(range(len(runs)), labels, rotation=60, ha="right", fontsize=7)
-    js = J_star(land, meta)
     if js:
-        ax.axhline(js, color="k", ls=":", lw=0.8, label=f"J* = {js:.4g}")
+        ax.axhline(js, color="k", ls=":", lw=0.8, label=f"$J^* = {js:.4g}$")
     ax.set_yscale("log")
-    ax.set_ylabel("J at the final iterate")
-    ax.set_title(f"Study '{name}'")
-    ax.grid(alpha=0.3, which="both")
+    ax.set_ylabel(r"$J$ at the final iterate")
+    ax.set_title(f"Study '{name}': median and min–max over repetitions")
+    ax.grid(which="minor", alpha=0.1)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7)
-    save(fig, os.path.join(folder, f"{name}.png"))
+        plotting.legend_outside(ax)
+    return fig
+
+
+def generic(name, folder, land, meta):
+    """Any other study: generic_figure of its merged runs."""
+    runs, _ = load(folder)
+    save(generic_figure(runs, name, J_star(land, meta)), os.path.join(folder, f"{name}.png"))
 
 
 STUDIES = {"step_size": step_size, "lambda": lambda_study, "noise": noise,
@@ -419,7 +461,7 @@ def main(argv):
         STUDIES[name](folder, land, meta)
     else:
         generic(name, folder, land, meta)
-    print(f"wrote {os.path.join(folder, name + '.png')}")
+    print(f"wrote {os.path.join(folder, name)}.pdf and .png")
 
 
 if __name__ == "__main__":

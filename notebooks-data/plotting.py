@@ -1,19 +1,312 @@
-"""Shared helpers of the plotting scripts in this folder."""
+#!/usr/bin/python3
+"""The one plotting style of tunebench: every script in this folder and the notebook use it.
+
+    import plotting            # first: it selects the backend and the style
+    fig, ax = plotting.subplots()
+    ax.plot(x, y, label="ift", **plotting.tuner_style("ift"))
+    plotting.legend_outside(ax)
+    plotting.save(fig, "out/figure.png")   # writes out/figure.pdf and out/figure.png
+
+What it fixes, once for all figures (`/usr/bin/python3 notebooks-data/plotting.py OUT` draws a
+sheet of the tuner styles into OUT.pdf and OUT.png, to check them by eye):
+
+- output: save() writes a vector PDF beside a 300 dpi PNG, each atomically;
+- layout: constrained layout, so labels of neighbouring panels never collide; figure widths of
+  a journal's single (3.5 in) and double (7.2 in) column;
+- labels: mathtext for symbols (LABELS, gain_label);
+- colours: the Okabe–Ito palette (colour-blind safe); each of the 16 registered tuners has a fixed
+  (colour, line style, marker) triple that no other tuner shares, whatever else is in a figure;
+- legends: outside the data (legend_outside) or in an empty panel (legend_in).
+"""
 import os
+import sys
 import tempfile
+import zlib
 
 import matplotlib
 
-matplotlib.use("Agg")
+# Scripts draw into files; in a notebook the kernel has already chosen the inline backend.
+if "ipykernel" not in sys.modules:
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.transforms import ScaledTranslation  # noqa: E402
+
+# Okabe & Ito (2008), "Color universal design": distinguishable with every common colour-vision
+# deficiency. Yellow is last: it is the weakest on white.
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky blue": "#56B4E9",
+    "bluish green": "#009E73",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "reddish purple": "#CC79A7",
+    "yellow": "#F0E442",
+}
+PALETTE = list(OKABE_ITO.values())
+
+SINGLE_COLUMN = 3.5  # inches
+DOUBLE_COLUMN = 7.2
+
+STYLE = {
+    "figure.constrained_layout.use": True,
+    "figure.dpi": 100,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+    "pdf.fonttype": 42,  # TrueType in the PDF: editable text, accepted by journals
+    "svg.fonttype": "none",
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "legend.fontsize": 7,
+    "legend.frameon": False,
+    "legend.handlelength": 2.6,
+    "lines.linewidth": 1.2,
+    "lines.markersize": 3.5,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.5,
+    "axes.prop_cycle": matplotlib.cycler(color=PALETTE),
+    "image.cmap": "viridis",
+}
+plt.rcParams.update(STYLE)
+if "ipykernel" in sys.modules:
+    plt.rcParams["figure.dpi"] = 140  # sharper inline figures; files keep savefig.dpi
+
+# Axis labels in mathtext. Units in brackets.
+LABELS = {
+    "kp": r"$k_P$",
+    "kd": r"$k_D$",
+    "J": r"$J(\rho)$",
+    "iteration": r"iteration $i$",
+    "t": r"$t$ [s]",
+    "constraint": r"$\theta_1+\theta_2$ [rad]",
+    "tau1": r"$\tau_1$ [N·m]",
+    "tau2": r"$\tau_2$ [N·m]",
+    "experiments": "experiments",
+    "lambda": r"$\lambda$",
+}
+
+_GREEK = {"kappa": r"\kappa", "epsilon": r"\varepsilon", "lambda": r"\lambda", "rho": r"\rho"}
 
 
-def save(fig, path):
-    """Write a figure atomically: a temporary file beside the target, then rename, so an
-    interrupted run never leaves half a PNG."""
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
-    os.close(fd)
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+def gain_label(name):
+    """Mathtext for a gain name: kp → $k_P$, kd_2 → $k_{D,2}$, kappa → $\\kappa$, k1 → $k_1$,
+    p_3 → $p_3$; any other name is returned as it is."""
+    base, _, index = name.partition("_")
+    if base in ("kp", "kd"):
+        sub = base[1].upper() + ("," + index if index else "")
+        return rf"$k_{{{sub}}}$"
+    if base in _GREEK and not index:
+        return f"${_GREEK[base]}$"
+    if len(base) == 2 and base[0].isalpha() and base[1].isdigit() and not index:
+        return f"${base[0]}_{base[1]}$"
+    if index.isdigit() and base.isalpha() and len(base) == 1:
+        return f"${base}_{{{index}}}$"
+    return name
+
+
+# ------------------------------------------------------------------------------------ tuners
+
+# Every registered tuner (`tunebench tuners`) with a fixed (colour, line style, marker). The first
+# eight are solid with filled markers, the next eight dashed with open markers; colours repeat
+# only across the two groups, so no two tuners share a (colour, style) pair. The default suite's
+# eleven tuners come first. ceres-lm and ceres-dogleg differ in colour, style and marker.
+_SOLID, _DASHED = "-", (0, (5, 2))
+TUNER_STYLES = {
+    "ift": ("black", _SOLID, "o"),
+    "nlopt-ln_bobyqa": ("orange", _SOLID, "s"),
+    "nlopt-gn_direct_l": ("sky blue", _SOLID, "^"),
+    "random": ("bluish green", _SOLID, "v"),
+    "ceres-lm": ("blue", _SOLID, "D"),
+    "nlopt-gn_crs2_lm": ("vermillion", _SOLID, "P"),
+    "spsa": ("reddish purple", _SOLID, "X"),
+    "nlopt-ln_sbplx": ("yellow", _SOLID, "*"),
+    "nlopt-ln_neldermead": ("black", _DASHED, "<"),
+    "nlopt-ln_cobyla": ("orange", _DASHED, ">"),
+    "bo": ("sky blue", _DASHED, "p"),
+    "pagmo-cmaes": ("bluish green", _DASHED, "h"),
+    "pagmo-xnes": ("blue", _DASHED, "s"),
+    "ceres-dogleg": ("vermillion", _DASHED, "d"),
+    "pagmo-sade": ("reddish purple", _DASHED, "^"),
+    "pagmo-pso": ("yellow", _DASHED, "x"),
+}
+_OTHER_MARKERS = ["1", "2", "3", "4", "+", "|"]
+
+
+def tuner_style(name, markers=True):
+    """Keyword arguments of Axes.plot for a tuner: color, linestyle, marker (and marker edge).
+    A name not registered above gets a dotted line, its colour and marker from a checksum of the
+    name, so it keeps them from figure to figure."""
+    if name in TUNER_STYLES:
+        colour, ls, marker = TUNER_STYLES[name]
+        colour = OKABE_ITO[colour]
+    else:
+        h = zlib.crc32(name.encode())
+        colour, ls, marker = PALETTE[h % 8], ":", _OTHER_MARKERS[(h // 8) % len(_OTHER_MARKERS)]
+    style = {"color": colour, "linestyle": ls}
+    if markers:
+        style.update(marker=marker, markersize=3.5, markeredgewidth=0.8)
+        if ls == _DASHED and marker not in "x+|1234":
+            style.update(markerfacecolor="white")  # open markers for the dashed group
+        if colour == OKABE_ITO["yellow"]:  # a dark edge keeps yellow markers visible on white
+            style["markeredgecolor"] = "#7F7400"
+    return style
+
+
+def tuner_colour(name):
+    return tuner_style(name, markers=False)["color"]
+
+
+def order_tuners(names):
+    """Registered tuners in the fixed order above, then the others alphabetically."""
+    known = [t for t in TUNER_STYLES if t in set(names)]
+    return known + sorted(set(names) - set(known))
+
+
+# Series of the reproduction figures: fixed, like the tuners.
+SERIES_STYLES = {
+    "i0": {"color": OKABE_ITO["orange"], "linestyle": (0, (5, 2)), "linewidth": 1.0},
+    "i8": {"color": OKABE_ITO["blue"], "linestyle": "-", "linewidth": 1.0},
+    "i8_nominal_plant": {"color": OKABE_ITO["reddish purple"], "linestyle": (0, (1, 1)),
+                         "linewidth": 1.3},
+    "arc": {"color": OKABE_ITO["bluish green"], "linestyle": (0, (6, 1.5, 1, 1.5)),
+            "linewidth": 1.0},
+    "nominal_controller": {"color": OKABE_ITO["vermillion"],
+                           "linestyle": (0, (3, 1, 1, 1, 1, 1)), "linewidth": 1.0},
+}
+
+
+# ------------------------------------------------------------------------------------ layout
+
+def subplots(nrows=1, ncols=1, width=DOUBLE_COLUMN, height=None, **kwargs):
+    """plt.subplots with constrained layout and a journal width (inches); height defaults to
+    2.3 in per row."""
+    height = height if height is not None else 2.3 * nrows
+    kwargs.setdefault("squeeze", False)
+    return plt.subplots(nrows, ncols, figsize=(width, height), layout="constrained", **kwargs)
+
+
+def panel_grid_with_legend(n, ncols=4, width=DOUBLE_COLUMN, row_height=1.75, legend_height=0.55,
+                           sharex=True, sharey=True):
+    """n panels in rows of ncols, and a full-width row under them for the legend. Shared axes
+    label only the outer panels. Returns the figure, the panel axes and the legend axes."""
+    ncols = max(1, min(ncols, n))
+    nrows = (n + ncols - 1) // ncols
+    fig = plt.figure(figsize=(width, row_height * nrows + legend_height), layout="constrained")
+    grid = fig.add_gridspec(nrows + 1, ncols,
+                            height_ratios=[row_height] * nrows + [legend_height])
+    axes = []
+    for i in range(n):
+        share = {}
+        if axes and sharex:
+            share["sharex"] = axes[0]
+        if axes and sharey:
+            share["sharey"] = axes[0]
+        axes.append(fig.add_subplot(grid[i // ncols, i % ncols], **share))
+    for i, ax in enumerate(axes):
+        # Tick labels only on the outer panels (the last panel of a column counts as bottom).
+        bottom = i + ncols >= n
+        if sharex and not bottom:
+            ax.tick_params(labelbottom=False)
+        if sharey and i % ncols:
+            ax.tick_params(labelleft=False)
+    legend_ax = fig.add_subplot(grid[nrows, :])
+    legend_ax.set_axis_off()
+    return fig, axes, legend_ax
+
+
+def bottom_xlabels(axes, ncols, label):
+    """The x label on the lowest panel of each column (panel_grid_with_legend's order)."""
+    n = len(axes)
+    for i, ax in enumerate(axes):
+        if i + ncols >= n:
+            ax.set_xlabel(label)
+
+
+def panel_label(ax, letter):
+    """(a), (b), … in the top-left corner, outside the data; captions refer to them."""
+    ax.set_title(f"({letter})", loc="left", fontweight="bold")
+
+
+def legend_outside(ax, where="right", ncol=1, below_offset=0.42, **kwargs):
+    """The axes' legend beside ("right") or under ("below", below_offset inches under the axes)
+    the data; constrained layout makes room for it."""
+    handles, labels = kwargs.pop("handles", None), kwargs.pop("labels", None)
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if where == "right":
+        return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                         borderaxespad=0.0, ncol=ncol, **kwargs)
+    # A fixed distance under the axes (room for tick labels and the x label), whatever its size.
+    below = ax.transAxes + ScaledTranslation(0, -below_offset, ax.figure.dpi_scale_trans)
+    return ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+                     bbox_transform=below, borderaxespad=0.0, ncol=ncol, **kwargs)
+
+
+def legend_in(spare_ax, handles, labels, ncol=1, **kwargs):
+    """A legend filling an empty axes (e.g. panel_grid_with_legend's legend row)."""
+    spare_ax.set_axis_off()
+    return spare_ax.legend(handles, labels, loc="center", ncol=ncol, borderaxespad=0.0, **kwargs)
+
+
+def unique_handles(axes):
+    """Legend handles and labels of several axes, each label once, in the order first seen."""
+    seen = {}
+    for ax in axes:
+        for h, l in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(l, h)
+    return list(seen.values()), list(seen.keys())
+
+
+# ------------------------------------------------------------------------------------ output
+
+FORMATS = ("pdf", "png")
+
+
+def save(fig, path, formats=FORMATS):
+    """Writes the figure as a vector PDF and a 300 dpi PNG beside it (path's extension, if any,
+    is replaced): each into a temporary file beside the target, then renamed, so an interrupted
+    run never leaves half a figure. Closes the figure. Returns the paths written."""
+    base, ext = os.path.splitext(path)
+    if ext.lower() not in (".png", ".pdf", ".svg"):
+        base = path
+    folder = os.path.dirname(base) or "."
+    written = []
+    for fmt in formats:
+        fd, tmp = tempfile.mkstemp(suffix="." + fmt, dir=folder)
+        os.close(fd)
+        try:
+            # No creation date: the same data gives the same file.
+            metadata = {"CreationDate": None} if fmt == "pdf" else None
+            fig.savefig(tmp, format=fmt, metadata=metadata)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, f"{base}.{fmt}")
+        except BaseException:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
+        written.append(f"{base}.{fmt}")
     plt.close(fig)
+    return written
+
+
+def _style_sheet(path):
+    """A swatch of every tuner's style (to check them by eye)."""
+    fig, axes = subplots(1, 1, width=SINGLE_COLUMN, height=3.2)
+    ax = axes[0, 0]
+    for i, name in enumerate(TUNER_STYLES):
+        ax.plot([0, 1, 2, 3], [-i] * 4, label=name, **tuner_style(name))
+        ax.text(3.2, -i, name, va="center", fontsize=7)
+    ax.set_xlim(-0.2, 5.5)
+    ax.set_axis_off()
+    save(fig, path)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    _style_sheet(sys.argv[1])

@@ -12,6 +12,8 @@ PACKAGES=(
   libbenchmark-dev libgtest-dev libgmock-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libtbb-dev
   python3 python3-matplotlib python3-pandas
+  # tests/notebook_test.sh executes notebooks-data/tunebench.ipynb headless (skipped without them)
+  jupyter-nbconvert python3-ipykernel python3-nbformat
   libpagmo-dev
   # tests/slurm_test.sh starts its own single-node cluster from these (no system service is used)
   slurmctld slurmd slurm-client munge

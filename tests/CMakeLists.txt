@@ -9,6 +9,8 @@ file(GLOB TUNEBENCH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 
 add_executable(tunebench_tests ${TUNEBENCH_TEST_SOURCES})
 target_include_directories(tunebench_tests PRIVATE ${PROJECT_SOURCE_DIR})
+# Tests that read the project's own files (corpora, golden values) find them here.
+target_compile_definitions(tunebench_tests PRIVATE TUNEBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(tunebench_tests PRIVATE
   tunebench_lib
   tunebench_warnings

@@ -2,6 +2,7 @@
 // problem standing in for experiments, experiment counting (1 + 2 / 1 + 4 per Jacobian),
 // budget, diverging runs, probes at the box edge, determinism; and (disabled, run by hand) the
 // gradient check on the paper's scenario that chose the default relative_step.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -372,15 +373,23 @@ TEST(CeresTunerTest, CallbackStopsAndIterationLimitIsReported) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The gradient check behind the default relative_step (run by hand:
-//   tunebench_tests --gtest_also_run_disabled_tests --gtest_filter='Ceres*GradientCheck*').
-// Forward-difference ∇J = Jᵀe for relative steps 1e-8 … 1e-1 against a central reference on the
-// paper's scenario; prints the table kept beside Options::relative_step.
-TEST(CeresGradientCheck, DISABLED_ForwardStepOnThePaperScenario) {
+// The gradient check behind the default relative_step (formerly disabled and run by hand; it
+// costs 316 experiments, ~1 s of CPU, so it runs with the suite). Forward-difference ∇J = Jᵀe
+// for relative steps 1e-8 … 1e-1 against a central reference on the paper's scenario; prints
+// the table kept beside Options::relative_step and asserts what that table is used for:
+//   - the reference is converged: central differences at 1e-4 and 1e-6 agree with it to
+//     ≤ 4.6e-6 per component (measured worst, at log ρ [40, 0.1] against 1e-4); bound 1.2 × that;
+//   - the default step's forward error, worst component, is ≤ 3.6e-6 (measured worst of the four
+//     cases; 1.8e-6 … 3.6e-6); bound 1.2 × that;
+//   - the default is the best step of the scan by the worst case over the four cases (1e-8 is
+//     better at [40, 1.2] alone, 1.3e-6 against 2.6e-6, but 20× worse at [40, 0.1]).
+TEST(CeresGradientCheck, ForwardStepOnThePaperScenario) {
   const Scenario sc = PaperScenario();
   auto experiment = std::make_shared<Experiment>(sc, std::make_shared<RobustController>(sc.system),
                                                  SimulationOptions{});
   auto runner = MakeSimulatedRunner(experiment);
+  const double default_step = CeresTuner::Options{}.relative_step;
+  std::vector<double> worst_forward(8, 0.0);  // per step 1e-8 … 1e-1, worst over the cases
   for (bool log_gains : {true, false}) {
     for (const GainVector& rho : {Rho(40, 0.1), Rho(40, 1.2)}) {
       auto gradient = [&](double h, bool central) {
@@ -401,19 +410,27 @@ TEST(CeresGradientCheck, DISABLED_ForwardStepOnThePaperScenario) {
         return std::pair((g - ref).norm() / ref.norm(),
                          ((g - ref).array() / ref.array()).abs().maxCoeff());
       };
+      const double vs4 = err(gradient(1e-4, true)).second, vs6 = err(gradient(1e-6, true)).second;
       std::printf("log_gains=%d rho=[%g, %g] central ref h=1e-5: [%.9g, %.9g]; vs h=1e-4 %.1e, "
                   "vs h=1e-6 %.1e\n",
-                  log_gains, rho[0], rho[1], ref[0], ref[1], err(gradient(1e-4, true)).second,
-                  err(gradient(1e-6, true)).second);
+                  log_gains, rho[0], rho[1], ref[0], ref[1], vs4, vs6);
+      EXPECT_LT(std::max(vs4, vs6), 5.5e-6) << "the central reference is not converged";
       for (int e = -8; e <= -1; ++e) {
         const double h = std::pow(10.0, e);
         const auto [fn, fc] = err(gradient(h, false));
         const auto [cn, cc] = err(gradient(h, true));
         std::printf("  h=1e%d forward relerr %.1e (worst component %.1e)   central %.1e (%.1e)\n",
                     e, fn, fc, cn, cc);
+        worst_forward[e + 8] = std::max(worst_forward[e + 8], fc);
+        if (std::abs(h - default_step) <= 1e-9 * default_step) {
+          EXPECT_LT(fc, 4.3e-6) << "log_gains = " << log_gains << ", ρ = " << rho.transpose();
+        }
       }
     }
   }
+  const auto best = std::min_element(worst_forward.begin(), worst_forward.end()) - worst_forward.begin();
+  EXPECT_NEAR(std::pow(10.0, static_cast<double>(best - 8)), default_step, 1e-9 * default_step)
+      << "the default relative_step is no longer the best forward step of the scan";
 }
 
 }  // namespace

@@ -30,6 +30,37 @@ check "csv has N rows" test "$(wc -l < "$WORK/ok/trace.csv")" -eq 12567
 check "manifest written" test -f "$WORK/ok/trace.manifest.json"
 check "no temporary files left" test -z "$(ls "$WORK/ok" | grep tmp)"
 
+# Values, not only formats: the numbers the program prints and writes against
+# tests/golden/values.json (the file tests/golden_test.cc reads), to its rel_tol of 1e-9.
+# tests/golden/check.py prints each comparison; python3 is a dependency (scripts/bootstrap.sh).
+GOLDEN_CHECK="$(dirname "$0")/golden/check.py"
+golden() {  # golden NAME CHECK-ARGS...: one check, its comparisons shown when it fails
+  if /usr/bin/python3 "$GOLDEN_CHECK" "${@:2}" > "$WORK/golden.txt" 2>&1; then
+    pass=$((pass + 1))
+  else
+    fail=$((fail + 1)); echo "FAILED: $1"; cat "$WORK/golden.txt"
+  fi
+}
+golden "simulate [40, 0.1]: J, its parts and λ" simulate-json "$WORK/out.json" 0
+golden "trace [40, 0.1]: Sy, Sw re-summed from the CSV, and row k" trace-csv "$WORK/ok/trace.csv" "$WORK/out.json"
+for i in 1 2 3; do
+  read -r kp kd < <(/usr/bin/python3 -c "import json,sys; g=json.load(open(sys.argv[1]))['canonical']['points'][$i]['gains']; print(repr(g[0]), repr(g[1]))" "$(dirname "$0")/golden/values.json")
+  "$BIN" simulate --json --kp "$kp" --kd "$kd" > "$WORK/point$i.json"
+  golden "simulate [$kp, $kd]: J, its parts and λ" simulate-json "$WORK/point$i.json" $i
+done
+SWING="$(dirname "$0")/../experiments/configs/swinging_link_per_constraint.toml"
+for i in 0 1; do
+  gains=$(/usr/bin/python3 -c "import json,sys; print(','.join(map(repr, json.load(open(sys.argv[1]))['swinging_link']['points'][$i]['gains'])))" "$(dirname "$0")/golden/values.json")
+  "$BIN" simulate --config "$SWING" --gains "$gains" --json > "$WORK/swing$i.json"
+  golden "simulate h = 2 [$gains]: J and λ" swinging-json "$WORK/swing$i.json" $i
+done
+"$BIN" tune --tuner ift --max-iterations 1 --out "$WORK/ift1" > /dev/null
+golden "tune ift: the first step from ρ0 (corrected)" ift-iterations "$WORK/ift1/iterations.csv" corrected
+golden "tune ift: λ in the run's manifest" manifest-lambda "$WORK/ift1/manifest.json"
+printf '[tuner.ift]\ngradient = "paper"\n' > "$WORK/paper_ift.toml"
+"$BIN" tune --config "$WORK/paper_ift.toml" --tuner ift --max-iterations 1 --out "$WORK/ift1p" > /dev/null
+golden "tune ift: the first step from ρ0 (paper's printed gradient)" ift-iterations "$WORK/ift1p/iterations.csv" paper
+
 bad() {  # bad NAME TOML EXPECTED_SUBSTRING
   printf '%b' "$2" > "$WORK/bad.toml"
   "$BIN" simulate --config "$WORK/bad.toml" --out "$WORK/bad/trace.csv" > /dev/null 2> "$WORK/err.txt"
@@ -177,7 +208,7 @@ check "failing run: the other run merged" test "$(tail -n +2 "$WORK/swf/runs.csv
 if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
   (cd "$WORK" && "$BIN" compare-controllers --kp 40.32 --kd 1.2 --out "$WORK/cc" > /dev/null 2>&1)
   check "compare-controllers exits 0" test $? -eq 0
-  for f in fig5_constraint_error.png fig7_constraint_comparison.png fig8_tau1.png fig9_tau2.png; do
+  for f in fig5_constraint_error.png fig7_constraint_comparison.png fig8_torques.png fig8_torques.pdf; do
     check "figure $f drawn" test -s "$WORK/cc/$f"
   done
   /usr/bin/python3 "$(dirname "$0")/../notebooks-data/plot_compare.py" "$WORK/cmp1"

@@ -1,11 +1,16 @@
 // The configuration: defaults equal the paper's scenario, the written file reads back to the
 // same configuration, and bad input names the key, the value and the expectation.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
 #include "lib/sim/scenario.h"
+#include "tests/golden/golden.h"
 
 namespace tunebench {
 namespace {
@@ -21,6 +26,10 @@ std::string ErrorOf(const std::string& toml) {
   return "";
 }
 
+// The defaults are the paper's set-up (SPEC §1, §2, §4): not only the initial state and the
+// period, but the arm and its nominal masses, the constraint θ1 + θ2 = 0 and the paper's mass
+// uncertainty m1 = 1 + 0.1 sin(t/2), m2 = 0.5 + 0.05 cos(t/2). A default that silently dropped
+// the uncertainty (or changed a mass or the task) fails here, whatever PaperScenario() says.
 TEST(ConfigTest, DefaultsBuildThePaperScenario) {
   const Config config;
   const Scenario built = BuildScenario(config);
@@ -28,10 +37,53 @@ TEST(ConfigTest, DefaultsBuildThePaperScenario) {
   EXPECT_EQ(built.q0, paper.q0);
   EXPECT_EQ(built.qdot0, paper.qdot0);
   EXPECT_EQ(built.period, paper.period);
+  EXPECT_EQ(built.q0, (PositionVector(2) << 0.15, -0.2).finished());
+  EXPECT_EQ(built.qdot0, PositionVector::Zero(2));
+  EXPECT_NEAR(built.period, 4 * std::numbers::pi, 1e-15);
   const SimulationOptions options = BuildSimulationOptions(config);
   EXPECT_EQ(options.sample_time, 1e-3);
   EXPECT_EQ(options.integrator, IntegratorKind::kRk4);
   EXPECT_EQ(options.mode, ControlMode::kDigital);
+  EXPECT_FALSE(options.noise.enabled());
+
+  // The arm: two links, nominal tip masses m̄ = [1, 0.5] (paper Table 1).
+  ASSERT_NE(built.system, nullptr);
+  EXPECT_EQ(built.system->name(), "two_link");
+  EXPECT_EQ(built.system->num_positions(), 2);
+  EXPECT_EQ(built.system->nominal_parameters(), (ParameterVector(2) << 1.0, 0.5).finished());
+
+  // The task: h = 1, f = θ1 + θ2, A = [1 1], c = 0, b = 0, not itself periodic (misprint 8).
+  ASSERT_NE(built.constraint, nullptr);
+  EXPECT_EQ(built.constraint->name(), "link2_horizontal");
+  EXPECT_EQ(built.constraint->num_constraints(), 1);
+  EXPECT_EQ(built.constraint->period(), 0.0);
+  ConstraintValues cv;
+  const PositionVector q = (PositionVector(2) << 0.3, -0.1).finished();
+  const PositionVector qdot = (PositionVector(2) << 0.7, 0.2).finished();
+  built.constraint->Evaluate(1.7, q, qdot, &cv);
+  EXPECT_DOUBLE_EQ(cv.f[0], 0.2);
+  EXPECT_EQ(cv.A.rows(), 1);
+  EXPECT_EQ(cv.A(0, 0), 1.0);
+  EXPECT_EQ(cv.A(0, 1), 1.0);
+  EXPECT_EQ(cv.c[0], 0.0);
+  EXPECT_EQ(cv.b[0], 0.0);
+
+  // The uncertainty: the paper's sinusoids over a whole period, not the nominal masses.
+  ASSERT_NE(built.uncertainty, nullptr);
+  EXPECT_EQ(config.scenario.uncertainty.kind, "paper");
+  EXPECT_EQ(built.uncertainty->name(), "sinusoid");
+  EXPECT_EQ(built.uncertainty->num_parameters(), 2);
+  double largest_offset = 0;
+  for (int i = 0; i <= 40; ++i) {
+    const double t = i * built.period / 40;
+    ParameterVector p;
+    built.uncertainty->TrueParameters(t, built.system->nominal_parameters(), &p);
+    ASSERT_EQ(p.size(), 2);
+    EXPECT_NEAR(p[0], 1.0 + 0.1 * std::sin(t / 2), 1e-15) << "m1 at t = " << t;
+    EXPECT_NEAR(p[1], 0.5 + 0.05 * std::cos(t / 2), 1e-15) << "m2 at t = " << t;
+    largest_offset = std::max(largest_offset, std::abs(p[0] - 1.0));
+  }
+  EXPECT_NEAR(largest_offset, 0.1, 1e-12);  // the uncertainty is really there
 }
 
 TEST(ConfigTest, WrittenConfigReadsBackIdentically) {
@@ -50,11 +102,18 @@ TEST(ConfigTest, WrittenConfigReadsBackIdentically) {
   EXPECT_EQ(back.scenario.uncertainty.seed, 42u);
 }
 
+// λ's value (tests/golden/values.json, 1e-9 relative) and the parts it was calibrated from, not
+// only the circular J(ρ0) = 2.52 that any λ computed by the same formula would satisfy.
 TEST(ConfigTest, CalibratedLambdaReproducesTheTarget) {
   const LambdaChoice choice = ResolveLambda(Config{});
   ASSERT_TRUE(choice.calibrated);
   EXPECT_NEAR(choice.tracking + choice.value * choice.effort, 2.52, 1e-12);
-  EXPECT_GT(choice.value, 0.0);
+  const nlohmann::json& g = golden::Values().at("canonical");
+  golden::ExpectRel(choice.value, g.at("lambda").at("value"), golden::RelTol(), "calibrated λ");
+  const nlohmann::json& rho0 = g.at("points").at(0);  // the calibration gains [40, 0.1]
+  ASSERT_EQ(rho0.at("gains").get<std::vector<double>>(), Config{}.cost.calibration_gains);
+  golden::ExpectRel(choice.tracking, rho0.at("Sy"), golden::RelTol(), "Sy at the calibration gains");
+  golden::ExpectRel(choice.effort, rho0.at("Sw"), golden::RelTol(), "Sw at the calibration gains");
 }
 
 TEST(ConfigTest, BadInputNamesKeyValueAndExpectation) {

@@ -60,9 +60,13 @@ double RelErr(const Eigen::Vector2d& est, const Eigen::Vector2d& ref) {
 // ---------------------------------------------------------------------------------------------
 // 1. IFT gradient vs central finite differences of J on the paper's scenario.
 
+// Each case carries its bounds on the relative error ‖IFT − FD‖/‖FD‖ at s = 1 and s = 1e-3:
+// 1.2 × the error measured on the deterministic (noise-free) simulation, so that the bounds
+// document the accuracy and a change that worsens it by more than a fifth fails.
 struct GradientCase {
   bool nominal;
   double kp, kd;
+  double max_err_s1, max_err_small;
 };
 
 void MeasureGradientErrors(const GradientCase& c, double* err_s1, double* err_small) {
@@ -80,27 +84,30 @@ void MeasureGradientErrors(const GradientCase& c, double* err_s1, double* err_sm
 }
 
 TEST(IftGradient, MatchesFiniteDifferencesWithUncertainty) {
-  for (const GradientCase c : {GradientCase{false, 40, 0.1}, GradientCase{false, 40, 1.2}}) {
+  // Measured (λ = 0.4489, FD step 1e-4): s = 1: 0.1120 (kD 0.1), 0.2883 (kD 1.2); s = 1e-3:
+  // 0.2455, 0.7965. A small injection does NOT reduce the error on the uncertain (time-varying)
+  // plant. Bounds 1.2 × those.
+  for (const GradientCase c : {GradientCase{false, 40, 0.1, 0.134, 0.295},
+                               GradientCase{false, 40, 1.2, 0.346, 0.956}}) {
     double e1 = 0, es = 0;
     MeasureGradientErrors(c, &e1, &es);
     ::testing::Test::RecordProperty("relerr_s1_kd" + std::to_string(c.kd), std::to_string(e1));
     ::testing::Test::RecordProperty("relerr_s1e-3_kd" + std::to_string(c.kd), std::to_string(es));
-    // Measured: s = 1: 0.112 (kD 0.1), 0.288 (kD 1.2); s = 1e-3: 0.246, 0.797. A small
-    // injection does NOT reduce the error on the uncertain (time-varying) plant.
-    EXPECT_LT(e1, 0.35) << "kd = " << c.kd;
-    EXPECT_LT(es, c.kd < 1 ? 0.35 : 1.0) << "kd = " << c.kd;
+    EXPECT_LT(e1, c.max_err_s1) << "kd = " << c.kd;
+    EXPECT_LT(es, c.max_err_small) << "kd = " << c.kd;
   }
 }
 
 TEST(IftGradient, MatchesFiniteDifferencesOnNominalModel) {
-  for (const GradientCase c : {GradientCase{true, 40, 0.1}, GradientCase{true, 40, 1.2}}) {
+  // Measured: 0.00480 / 0.00588 (kD 0.1, s = 1 / 1e-3), 0.1457 / 0.1462 (kD 1.2). Bounds 1.2 ×.
+  for (const GradientCase c : {GradientCase{true, 40, 0.1, 0.0058, 0.0071},
+                               GradientCase{true, 40, 1.2, 0.175, 0.175}}) {
     double e1 = 0, es = 0;
     MeasureGradientErrors(c, &e1, &es);
     ::testing::Test::RecordProperty("nominal_relerr_s1_kd" + std::to_string(c.kd),
                                     std::to_string(e1));
-    // Measured: 0.0048 / 0.0059 (kD 0.1, s = 1 / 1e-3), 0.146 / 0.146 (kD 1.2).
-    EXPECT_LT(e1, c.kd < 1 ? 0.02 : 0.2) << "kd = " << c.kd;
-    EXPECT_LT(es, c.kd < 1 ? 0.02 : 0.2) << "kd = " << c.kd;
+    EXPECT_LT(e1, c.max_err_s1) << "kd = " << c.kd;
+    EXPECT_LT(es, c.max_err_small) << "kd = " << c.kd;
   }
 }
 

@@ -19,6 +19,7 @@
 #include "experiments/sweep/tuning_run.h"
 #include "experiments/tuner_registry.h"
 #include "lib/control/arc_controller.h"
+#include "tests/golden/golden.h"
 
 namespace tunebench {
 namespace {
@@ -76,7 +77,8 @@ TEST(SetupTest, DefaultIsThePaperProblem) {
   EXPECT_EQ(s.gains.box.upper, Vec({1000.0, 100.0}));
   EXPECT_EQ(s.experiment->num_samples(), 12566);
   EXPECT_TRUE(s.lambda.calibrated);
-  EXPECT_EQ(s.lambda.value, 0.4489012738297485);  // the reproduction's λ, bit for bit
+  golden::ExpectRel(s.lambda.value, golden::Values().at("canonical").at("lambda").at("value"),
+                    golden::RelTol(), "the reproduction's λ");
   EXPECT_FALSE(s.MakeProblem(10).noisy());
   EXPECT_NEAR(s.CleanJ(s.gains.initial), 2.52, 1e-12);
 }
@@ -378,30 +380,48 @@ TEST(MergeTest, RunsCsvHasOneColumnPerAxisAndGainsByName) {
 
 // ------------------------------------------- the paper's numbers, as before the builder
 
-// Every number below is what `tunebench reproduce` printed before experiments/setup existed
-// (commit c302631): the refactor changed no bit of the reproduction.
+// The reproduction's numbers are in tests/golden/values.json ("reproduce", and the ground truth
+// under "ground_truth"), pinned to its rel_tol of 1e-9: they are what `tunebench reproduce`
+// printed before experiments/setup existed (commit c302631; this test pinned them bit for bit
+// until issue 14), so the refactor changed no bit of the reproduction. 1e-9 rather than bits lets
+// a faster inner loop reorder its arithmetic (~1e-13) without re-pinning; a move beyond ~1e-12 is
+// a bug to find, not a value to update.
 TEST(ReproducePinTest, TheReproductionGivesThePinnedNumbers) {
   ReproduceOptions options;
   options.figures = false;
   const ReproductionResult r = ComputeReproduction(Config{}, options);
-  EXPECT_EQ(r.setup->lambda.value, 0.4489012738297485);
-  const auto& p2 = r.runs[0].summary.trace;
-  ASSERT_EQ(p2.size(), 51u);
-  EXPECT_DOUBLE_EQ(p2[0].J, 2.52);
-  EXPECT_EQ(p2[8].J, 1.6318705547689187);
-  EXPECT_EQ(p2[8].rho, Vec({40.43157437773391, 0.20151907386390505}));
-  EXPECT_EQ(p2[50].J, 1.5897292566163725);
-  EXPECT_EQ(p2[50].rho, Vec({40.45759099300419, 0.2090953836343299}));
-  EXPECT_EQ(r.runs[1].summary.trace[50].J, 0.8744739313034794);
-  EXPECT_EQ(r.runs[2].summary.trace[8].J, 0.46215903322433544);
-  EXPECT_EQ(r.runs[2].summary.trace[50].J, 0.13233521548133984);
-  EXPECT_NEAR(r.landscape.best_J, 0.0490003, 5e-8);
-  EXPECT_NEAR(r.landscape.best_rho[0], 5.30791, 5e-6);
-  EXPECT_NEAR(r.landscape.best_rho[1], 1.02713, 5e-6);
-  EXPECT_EQ(r.landscape.experiments, 1705);
-  EXPECT_NEAR(r.ratio, 0.1652, 5e-5);
-  EXPECT_NEAR(r.comparison.metrics[1].rms_error_late, 0.03153, 5e-6);
-  EXPECT_NEAR(r.comparison.metrics[2].rms_error, 0.051, 5e-4);  // ARC
+  const nlohmann::json& g = golden::Values();
+  const double tol = golden::RelTol();
+  golden::ExpectRel(r.setup->lambda.value, g.at("canonical").at("lambda").at("value"), tol, "λ");
+  const nlohmann::json& runs = g.at("reproduce").at("runs");
+  ASSERT_EQ(runs.size(), r.runs.size());
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const int p = runs[i].at("p").get<int>();
+    ASSERT_EQ(r.runs[i].p, p);
+    const auto& trace = r.runs[i].summary.trace;
+    ASSERT_EQ(trace.size(), 51u) << "p = " << p;
+    for (const nlohmann::json& it : runs[i].at("iterations")) {
+      const auto k = it.at("i").get<std::size_t>();
+      const std::string at = "p = " + std::to_string(p) + ", iteration " + std::to_string(k);
+      golden::ExpectRel(trace[k].J, it.at("J"), tol, "J at " + at);
+      if (it.contains("rho")) {
+        for (int j = 0; j < 2; ++j) golden::ExpectRel(trace[k].rho[j], it.at("rho")[j], tol, "ρ at " + at);
+      }
+    }
+  }
+  // The landscape is the ground truth's procedure (40 × 40 grid + compass polish).
+  const nlohmann::json& truth = g.at("ground_truth");
+  golden::ExpectRel(r.landscape.best_J, truth.at("J_star"), tol, "J*");
+  for (int j = 0; j < 2; ++j) {
+    golden::ExpectRel(r.landscape.best_rho[j], truth.at("rho_star")[j],
+                      truth.at("rho_star_rel_tol").get<double>(), "ρ*");
+  }
+  EXPECT_EQ(r.landscape.experiments, truth.at("experiments").get<int>());
+  const nlohmann::json& rep = g.at("reproduce");
+  golden::ExpectRel(r.ratio, rep.at("paper_gains_ratio"), tol, "J(paper's ρ8)/J(ρ0)");
+  golden::ExpectRel(r.comparison.metrics[1].rms_error_late, rep.at("tuned_late_rms"), tol,
+                    "late RMS error of the tuned controller");
+  golden::ExpectRel(r.comparison.metrics[2].rms_error, rep.at("arc_rms"), tol, "ARC's RMS error");
 }
 
 }  // namespace

@@ -4,6 +4,7 @@ find_package(NLopt REQUIRED)
 
 add_library(tunebench_tuners
   problem.cc
+  batch.cc
   tuner.cc
   ift/ift_gradient.cc
   ift/ift_tuner.cc

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "lib/sim/batch.h"
+
 namespace tunebench {
 
 GainBox GainBox::PaperDefault() {
@@ -91,6 +93,7 @@ class SimulatedRunner final : public ExperimentRunner {
   int num_outputs() const override { return e_->num_constraints(); }
   double sample_time() const override { return e_->options().sample_time; }
   bool noisy() const override { return e_->options().noise.enabled(); }
+  double output_noise_sigma() const override { return e_->options().noise.sigma_y; }
   void Run(const ExperimentInput& input, Trace* trace) const override { e_->Run(input, trace); }
 
  private:
@@ -119,6 +122,25 @@ Problem::Problem(std::shared_ptr<const ExperimentRunner> runner, double lambda, 
         fmt::format("budget = {} is invalid: expected at least 1 experiment", budget));
   }
   best_rho_ = GainVector::Constant(box_.size(), std::numeric_limits<double>::quiet_NaN());
+}
+
+double Problem::RelativeCostNoise(const Trace& trace) const {
+  const double sigma = output_noise_sigma();
+  const int n = trace.num_recorded;
+  if (!(sigma > 0) || n <= 0 || trace.y.cols() == 0) return 0.0;
+  const double count = static_cast<double>(n) * static_cast<double>(trace.y.cols());
+  const double rms = std::sqrt(trace.y.topRows(n).squaredNorm() / count);
+  return rms > 0 ? 2 * sigma / (rms * std::sqrt(count)) : 0.0;
+}
+
+void Problem::Recommend(const GainVector& rho) {
+  if (rho.size() != box_.size() || !rho.allFinite()) {
+    throw std::invalid_argument(fmt::format("Problem::Recommend: gains [{}] are not {} finite numbers",
+                                            fmt::join(rho.data(), rho.data() + rho.size(), ", "),
+                                            box_.size()));
+  }
+  recommended_ = box_.Project(rho);
+  for (ExperimentObserver* o : observers_) o->OnRecommendation(recommended_);
 }
 
 void Problem::LimitBudget(int budget) { budget_ = std::max(used_, std::min(budget_, budget)); }
@@ -150,6 +172,49 @@ bool Problem::Run(const GainVector& rho, Trace* trace, const Eigen::MatrixXd* re
   record.best_J = best_J_;
   for (ExperimentObserver* o : observers_) o->OnExperiment(record);
   return true;
+}
+
+// ---- Batched experiments ----------------------------------------------------------------------
+
+int Problem::RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces, int threads) {
+  for (const GainVector& rho : rhos) {
+    if (!box_.Contains(rho)) {
+      throw std::invalid_argument(fmt::format(
+          "Problem::RunBatch: gains [{}] lie outside the gain box",
+          fmt::join(rho.data(), rho.data() + rho.size(), ", ")));
+    }
+  }
+  const int count = std::min(static_cast<int>(rhos.size()), std::max(0, budget_ - used_));
+  traces->resize(static_cast<std::size_t>(count));
+  std::vector<ExperimentInput> inputs(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) {
+    ExperimentInput& input = inputs[static_cast<std::size_t>(i)];
+    input.gains = rhos[static_cast<std::size_t>(i)];
+    input.experiment_index = static_cast<std::uint64_t>(used_ + i);
+    input.recording = TraceRecording::kTuning;
+  }
+  ParallelForEach(inputs.size(), threads, [&](std::size_t i, Trace* /*scratch*/) {
+    runner_->Run(inputs[i], &(*traces)[i]);
+  });
+  // What Run does after its experiment, in input order.
+  for (int i = 0; i < count; ++i) {
+    const Trace& trace = (*traces)[static_cast<std::size_t>(i)];
+    ExperimentRecord record;
+    record.index = used_++;
+    record.rho = inputs[static_cast<std::size_t>(i)].gains;
+    record.injected = false;
+    record.ok = trace.status.ok();
+    record.parts = ComputeCostParts(trace);
+    record.J = record.parts.Total(lambda_);
+    record.message = trace.status.message;
+    if (record.ok && record.J < best_J_) {
+      best_J_ = record.J;
+      best_rho_ = record.rho;
+    }
+    record.best_J = best_J_;
+    for (ExperimentObserver* o : observers_) o->OnExperiment(record);
+  }
+  return count;
 }
 
 }  // namespace tunebench

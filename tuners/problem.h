@@ -55,6 +55,10 @@ class ExperimentRunner {
   virtual double sample_time() const = 0;
   // True when experiments carry measurement noise (IFT then needs its third experiment).
   virtual bool noisy() const { return false; }
+  // The standard deviation σ1 of the noise on each measured output sample (what a sensor's data
+  // sheet gives), 0 when noise-free. Noise-aware tuners size difference steps and tolerances by
+  // it (docs/tuners.md, "Noise").
+  virtual double output_noise_sigma() const { return 0.0; }
   // Must not throw for valid inputs; failures go in trace->status.
   virtual void Run(const ExperimentInput& input, Trace* trace) const = 0;
 };
@@ -78,6 +82,8 @@ class ExperimentObserver {
  public:
   virtual ~ExperimentObserver() = default;
   virtual void OnExperiment(const ExperimentRecord& record) = 0;
+  // The tuner's recommendation changed: the gains it would hand over now (Problem::Recommend).
+  virtual void OnRecommendation(const GainVector& /*rho*/) {}
 };
 
 class Problem {
@@ -103,6 +109,12 @@ class Problem {
   int num_outputs() const { return runner_->num_outputs(); }
   double sample_time() const { return runner_->sample_time(); }
   bool noisy() const { return runner_->noisy(); }  // the runner knows, not the caller
+  double output_noise_sigma() const { return runner_->output_noise_sigma(); }
+  // The noise of a measured J relative to J, from σ = output_noise_sigma() and a trace at the
+  // gains of interest: the tracking part Σ ỹ²/N has standard deviation ≈ 2σ‖y‖/N, so relative
+  // ≈ 2σ / (RMS(ỹ) √(N h)) — first order, the effort part's noise left out (docs/tuners.md,
+  // "Noise"). 0 when noise-free or the trace is empty.
+  double RelativeCostNoise(const Trace& trace) const;
 
   int budget() const { return budget_; }
   int experiments_used() const { return used_; }
@@ -113,7 +125,29 @@ class Problem {
   const GainVector& best_rho() const { return best_rho_; }
   double best_J() const { return best_J_; }
 
+  // The tuner's recommendation: the point it would hand over now (its iterate for IFT, SPSA
+  // and Ceres, the distribution mean for CMA-ES and xNES, the GP's posterior-mean minimiser for
+  // BO). Tuners call Recommend whenever it changes (projected onto the box; observers are told).
+  // A tuner that never calls it recommends its best measured point, best_rho() — the incumbent
+  // of NLopt, random search, DE and PSO.
+  void Recommend(const GainVector& rho);
+  bool has_recommendation() const { return recommended_.size() > 0; }
+  const GainVector& recommendation() const { return has_recommendation() ? recommended_ : best_rho_; }
+
   void AddObserver(ExperimentObserver* observer) { observers_.push_back(observer); }  // not owned
+
+  // ---- Batched experiments (tuners/batch.h) ----------------------------------------------------
+  // Runs one experiment (r = 0) at each ρ of `rhos`, spread over `threads` workers (1: one after
+  // the other in this thread; 0: every core), with exactly the effect of calling
+  // Run(rhos[i], &(*traces)[i]) for i = 0, 1, … in order: experiment i takes noise stream
+  // experiments_used() + i, and is counted, updates the best ρ and J and is reported to the
+  // observers in input order, after the batch — so budgets, observers and results do not depend
+  // on `threads`. Runs as many as the budget allows (the first experiments_left()) and returns
+  // how many ran; traces->size() becomes that number, each a kTuning trace (y, w, τ). Throws
+  // std::invalid_argument, before running any, when a ρ lies outside the box. With threads != 1
+  // the runner is called concurrently: the simulated runners are safe (Experiment::Run is), a
+  // runner that keeps per-call state (compare's GradingRunner) needs threads = 1.
+  int RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces, int threads = 1);
 
  private:
   std::shared_ptr<const ExperimentRunner> runner_;
@@ -122,6 +156,7 @@ class Problem {
   int budget_;
   int used_ = 0;
   GainVector best_rho_;
+  GainVector recommended_;  // empty until the tuner recommends
   double best_J_ = std::numeric_limits<double>::infinity();
   std::vector<ExperimentObserver*> observers_;
 };

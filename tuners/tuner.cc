@@ -90,6 +90,7 @@ TuneSummary Tuner::Tune(Problem& problem, const GainVector& rho0, const TuneOpti
   summary.experiments = problem.experiments_used() - used_before;
   summary.best_rho = problem.best_rho();
   summary.best_J = problem.best_J();
+  summary.recommended_rho = problem.recommendation().allFinite() ? problem.recommendation() : rho0;
   return summary;
 }
 

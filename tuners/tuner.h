@@ -62,6 +62,8 @@ struct TuneSummary {
   GainVector best_rho;      // best ρ among measured (un-injected) experiments
   double best_J = 0.0;
   GainVector final_rho;     // where the tuner's iterate ended (may be unmeasured)
+  GainVector recommended_rho;  // what it hands over: Problem::recommendation() at the end (ρ0
+                               // when it measured nothing)
   int experiments = 0;
   int iterations = 0;
   StopReason reason = StopReason::kNotRun;

@@ -12,6 +12,9 @@ namespace tunebench {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitRunFailed = 1;   // the work ran but an experiment did not complete
 inline constexpr int kExitBadInput = 2;    // bad flag, config or file: nothing was written
+// merge or rerun found damaged or incomplete run folders (each listed on stderr with the file and
+// what is wrong); merge wrote nothing. Sweeping the study again re-runs exactly those runs.
+inline constexpr int kExitDamagedRuns = 3;
 
 // Sets *exit_code when the subcommand runs.
 void RegisterSimulateCommand(CLI::App& app, int* exit_code);

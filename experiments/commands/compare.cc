@@ -63,9 +63,9 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--tuners", *tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
       ->delimiter(',');
   cmd->add_option("--repetitions", *repetitions, "overrides compare.repetitions")
-      ->check(CLI::Range(1, 100000));
+      ->check(CLI::Range(1, kMaxCompareRepetitions));
   cmd->add_option("--budget", *budget, "overrides compare.budget (experiments per run)")
-      ->check(CLI::Range(1, 10000000));
+      ->check(CLI::Range(1, kMaxCompareBudget));
   cmd->add_flag("--noise", options->noise,
                 "without --suite/--problems: measurement noise of compare.noise_fraction × RMS(y)");
   cmd->add_option("--threads", options->threads, "worker threads (0: all cores)")
@@ -103,6 +103,10 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
       throw ConfigError("--instances needs --suite or --problems");
     }
     Validate(config);
+    // Before any work: a folder we cannot write is found now, not after the runs.
+    CheckOutputDir(options->out_dir, {"runs.csv", "curves.csv", "truth.csv", "fixed_budget.csv",
+                                      "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
+                                      "SUMMARY.md", "manifest.json", "shard_runs.json"});
     *exit_code = RunCompare(config, *options);
   });
 }
@@ -169,6 +173,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-figures", *figures, "write the CSV only");
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
+    CheckOutputDir(*out, {"landscape.csv", "landscape.json", "config.toml"});
     const StudySetup setup = BuildSetup(config);
     const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
                                             setup.gains.box, *points, *threads,

@@ -65,6 +65,7 @@ int RunComparison(const CompareFlags& flags) {
         "expected, got \"{}\" / \"{}\"",
         config.controller.kind, config.controller.robust.layout));
   }
+  CheckOutputDir(flags.out, {"COMPARISON.md", "config.toml", "manifest.json", "controllers.csv"});
   const StudySetup setup = BuildSetup(config);
   const TunedGains tuned = ChooseTunedGains(flags, config, setup);
   std::cout << "tunebench compare-controllers: writing to " << flags.out << "\n";

@@ -2,6 +2,7 @@
 #include <memory>
 
 #include "experiments/commands/commands.h"
+#include "experiments/io/atomic_file.h"
 #include "experiments/studies/reproduce.h"
 
 namespace tunebench {
@@ -27,6 +28,8 @@ void RegisterReproduceCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-figures", options->figures, "write the CSVs and report only");
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
+    CheckOutputDir(options->out_dir, {"REPORT.md", "manifest.json", "config.toml", "landscape.csv",
+                                      "controllers.csv", "iterations_8.csv", "iterations_50.csv"});
     *exit_code = RunReproduce(config, *options);
   });
 }

@@ -107,6 +107,12 @@ nlohmann::json ResultSummary(const Trace& trace, const Controller& controller,
 
 int RunSimulate(const SimulateFlags& flags) {
   const Config config = ApplyFlags(flags);
+  std::filesystem::path meta = flags.out;
+  meta.replace_extension(".manifest.json");
+  if (!flags.out.empty()) {  // before any work: the trace and its manifest can be written
+    CheckOutputFile(flags.out);
+    CheckOutputFile(meta.string());
+  }
   if (flags.print_config) {
     std::cout << ToToml(config);
     return kExitOk;
@@ -141,8 +147,6 @@ int RunSimulate(const SimulateFlags& flags) {
     manifest["lambda_how"] = lambda.how;
     manifest["result"] = summary;
     manifest["finished"] = UtcNow();
-    std::filesystem::path meta = csv;
-    meta.replace_extension(".manifest.json");
     WriteFileAtomically(meta, manifest.dump(2) + "\n");
     summary["out"] = csv.string();
     summary["manifest"] = meta.string();

@@ -15,26 +15,6 @@
 
 namespace tunebench {
 
-// Upper limits of every size that drives memory or time, checked by Validate (and LoadConfig)
-// with a message naming the key, the value and the limit. Each is far above any sensible use.
-//   config file                        <= 1 MiB
-//   N = floor(scenario.period / simulation.sample_time)   <= 1e7 samples per experiment
-//   tuner.budget                       <= 1e6 experiments per tuning run
-//   tuner.max_iterations               <= 1e6
-//   compare.budget                     <= 1e6 experiments per run
-//   compare.repetitions                <= 1e4
-//   compare.grid_points                <= 2000 per axis (grid_points² experiments)
-//   compare.budgets                    integers in [1, 1e9]
-//   cost.lambda, cost.calibration_target   <= 1e12 (so J stays finite at valid gains)
-constexpr std::size_t kMaxConfigFileBytes = std::size_t{1} << 20;
-constexpr double kMaxSamplesPerExperiment = 1e7;
-constexpr int kMaxTunerBudget = 1000000;
-constexpr int kMaxIterations = 1000000;
-constexpr int kMaxCompareBudget = 1000000;
-constexpr int kMaxCompareRepetitions = 10000;
-constexpr int kMaxGridPoints = 2000;
-constexpr double kMaxCompareBudgetsEntry = 1e9;
-constexpr double kMaxLambda = 1e12;
 
 namespace {
 
@@ -292,11 +272,20 @@ class TomlWriter {
     }
     return "?";
   }
+  // A TOML basic string: quotes and backslashes escaped, control characters (which TOML forbids
+  // unescaped; found by tests/fuzz_parsers_test.cc) as \uXXXX, so ParseConfig reads it back.
   static std::string Quote(const std::string& s) {
     std::string q = "\"";
     for (char c : s) {
-      if (c == '"' || c == '\\') q += '\\';
-      q += c;
+      const auto u = static_cast<unsigned char>(c);
+      if (c == '"' || c == '\\') {
+        q += '\\';
+        q += c;
+      } else if ((u < 0x20 && c != '\t') || u == 0x7f) {
+        q += fmt::format("\\u{:04X}", u);
+      } else {
+        q += c;
+      }
     }
     return q + "\"";
   }

@@ -5,6 +5,7 @@
 // default file (`tunebench simulate --print-config`) all walk it, so they cannot disagree.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <numbers>
@@ -23,6 +24,27 @@
 #include "tuners/spsa/spsa_tuner.h"
 
 namespace tunebench {
+
+// Upper limits of every size that drives memory or time, checked by Validate (and LoadConfig)
+// with a message naming the key, the value and the limit. Each is far above any sensible use.
+//   config file                        <= 1 MiB
+//   N = floor(scenario.period / simulation.sample_time)   <= 1e7 samples per experiment
+//   tuner.budget                       <= 1e6 experiments per tuning run
+//   tuner.max_iterations               <= 1e6
+//   compare.budget                     <= 1e6 experiments per run
+//   compare.repetitions                <= 1e4
+//   compare.grid_points                <= 2000 per axis (grid_points² experiments)
+//   compare.budgets                    integers in [1, 1e9]
+//   cost.lambda, cost.calibration_target   <= 1e12 (so J stays finite at valid gains)
+inline constexpr std::size_t kMaxConfigFileBytes = std::size_t{1} << 20;
+inline constexpr double kMaxSamplesPerExperiment = 1e7;
+inline constexpr int kMaxTunerBudget = 1000000;
+inline constexpr int kMaxIterations = 1000000;
+inline constexpr int kMaxCompareBudget = 1000000;
+inline constexpr int kMaxCompareRepetitions = 10000;
+inline constexpr int kMaxGridPoints = 2000;
+inline constexpr double kMaxCompareBudgetsEntry = 1e9;
+inline constexpr double kMaxLambda = 1e12;
 
 // Bad user input: the message names the key, the value and what was expected.
 class ConfigError : public std::runtime_error {

@@ -40,6 +40,7 @@ class GainSpaceRunner final : public ExperimentRunner {
   int num_outputs() const override { return e_->num_constraints(); }
   double sample_time() const override { return e_->options().sample_time; }
   bool noisy() const override { return e_->options().noise.enabled(); }
+  double output_noise_sigma() const override { return e_->options().noise.sigma_y; }
   void Run(const ExperimentInput& input, Trace* trace) const override {
     ExperimentInput full = input;
     full.gains = gains_.Full(input.gains);
@@ -321,6 +322,12 @@ LambdaChoice ResolveLambda(const Config& config) {
          fmt::format("a value >= the tracking part {} of J at the calibration gains, so that "
                      "λ = (target − tracking)/effort >= 0",
                      Repr(parts.tracking)));
+  }
+  if (choice.value > kMaxLambda) {  // a tiny effort part: J would be dominated by rounding
+    Fail("cost.calibration_target", Repr(target),
+         fmt::format("a target that calibrates λ <= {:g}; it gives λ = {} (effort part {} at the "
+                     "calibration gains)",
+                     kMaxLambda, Repr(choice.value), Repr(parts.effort)));
   }
   choice.how = fmt::format(
       "calibrated: λ = (J_target − J_track)/J_effort = ({} − {:.6g})/{:.6g} so that "

@@ -10,6 +10,7 @@
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/trace_csv.h"
 #include "experiments/setup/setup.h"
+#include "experiments/studies/verdict.h"
 
 namespace tunebench {
 
@@ -124,8 +125,22 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
   const ControllerMetrics &untuned = result.metrics[0], &tuned = result.metrics[1],
                           &arc_m = result.metrics[2], &tuned_nom = result.metrics[4];
   const double initial = result.initial_error;
-  auto verdict = [](bool b) { return b ? "holds" : "does not hold"; };
   auto max_of = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
+  // The paper's claims (Figs. 7–9), each judged with a stated bound (experiments/studies/verdict.h):
+  // - "much smaller than ARC's": the tuned RMS error at most half of ARC's (kMuchSmaller);
+  // - "removes the error in about one period" / "ARC cannot": the late-period RMS at most / above
+  //   10 % of the initial error, as for REPORT.md's claim (PaperClaims::kLateFraction);
+  // - "larger torques": judged on what Figs. 8–9 show, the peak torque: the ratio of peaks above
+  //   1.05 (kLarger), since two curves within 5 % of each other look the same on those figures.
+  //   The energy ratio is reported beside it, not judged (the paper shows no energy).
+  constexpr double kMuchSmaller = 0.5, kLarger = 1.05;
+  const double late_fraction = 100 * PaperClaims::kLateFraction;
+  const std::string of_initial = " % of the initial error";
+  const ClaimVerdict smaller = JudgeAtMost(tuned.rms_error / arc_m.rms_error, kMuchSmaller, " × ARC's RMS");
+  const ClaimVerdict removes = JudgeAtMost(100 * tuned.rms_error_late / initial, late_fraction, of_initial);
+  const ClaimVerdict arc_keeps = JudgeAbove(100 * arc_m.rms_error_late / initial, late_fraction, of_initial);
+  const ClaimVerdict arc_peak = JudgeAbove(max_of(arc_m.peak_tau) / max_of(tuned.peak_tau), kLarger, " × the tuned peak");
+  const ClaimVerdict untuned_peak = JudgeAbove(max_of(untuned.peak_tau) / max_of(tuned.peak_tau), kLarger, " × the tuned peak");
   std::ostringstream r;
   r << "## Controller comparison (paper Figs. 7–9)\n\n"
     << fmt::format("Robust controller untuned ρ = {} and tuned ρ = {} ({}), Chen's ARC (a "
@@ -145,20 +160,17 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
     r << fmt::format(" | {:.4g} |\n", m.energy);
   }
   r << "\n| claim | tunebench | verdict |\n|---|---|---|\n"
-    << fmt::format("| the tuned controller's error is much smaller than ARC's | RMS {:.4g} vs {:.4g} rad | {} |\n",
-                   tuned.rms_error, arc_m.rms_error, verdict(tuned.rms_error < arc_m.rms_error))
-    << fmt::format("| the tuned controller removes the error in about one period | late RMS {:.4g} rad, {:.0f} % of the initial {:.3g} | {} (below 10 %) |\n",
-                   tuned.rms_error_late, 100 * tuned.rms_error_late / initial, initial,
-                   verdict(tuned.rms_error_late <= 0.1 * initial))
+    << fmt::format("| the tuned controller's error is much smaller than ARC's (at most half) | RMS {:.4g} vs {:.4g} rad | {} |\n",
+                   tuned.rms_error, arc_m.rms_error, smaller.text)
+    << fmt::format("| the tuned controller removes the error in about one period | late RMS {:.4g} rad, {:.0f} % of the initial {:.3g} | {} |\n",
+                   tuned.rms_error_late, 100 * tuned.rms_error_late / initial, initial, removes.text)
     << fmt::format("| ARC cannot remove the error in one period | ARC late RMS {:.4g} rad ({:.0f} % of the initial) | {} |\n",
-                   arc_m.rms_error_late, 100 * arc_m.rms_error_late / initial,
-                   verdict(arc_m.rms_error_late > 0.1 * initial))
-    << fmt::format("| ARC's torques are larger than the tuned controller's | peak {:.4g} vs {:.4g} N·m; energy {:.4g} vs {:.4g} | {} |\n",
+                   arc_m.rms_error_late, 100 * arc_m.rms_error_late / initial, arc_keeps.text)
+    << fmt::format("| ARC's torques are larger than the tuned controller's (peak torque) | peak {:.4g} vs {:.4g} N·m; energy {:.4g} vs {:.4g} ({:.3g} ×) | {} |\n",
                    max_of(arc_m.peak_tau), max_of(tuned.peak_tau), arc_m.energy, tuned.energy,
-                   verdict(max_of(arc_m.peak_tau) > max_of(tuned.peak_tau) && arc_m.energy > tuned.energy))
+                   arc_m.energy / tuned.energy, arc_peak.text)
     << fmt::format("| the untuned controller has larger peak torques than the tuned one | {:.4g} vs {:.4g} N·m | {} |\n\n",
-                   max_of(untuned.peak_tau), max_of(tuned.peak_tau),
-                   verdict(max_of(untuned.peak_tau) > max_of(tuned.peak_tau)))
+                   max_of(untuned.peak_tau), max_of(tuned.peak_tau), untuned_peak.text)
     << fmt::format("What the mass uncertainty does to \"removed within one period\": the tuned "
                    "controller on the nominal plant (no uncertainty) ends the period with late "
                    "RMS error {:.4g} rad against {:.4g} rad on the uncertain plant — the PD part "

@@ -215,7 +215,7 @@ std::string Summary(const CompareResult& result, const Config& config) {
      << CostTable(result)
      << "\nFiles: `runs.csv`, `curves.csv` (per experiment), `fixed_budget.csv`, `fixed_target.csv`, "
         "`ecdf.csv` (per problem and pooled per dimension), `ranking.csv`, `truth.csv`, `ioh/` "
-        "(IOHprofiler format for IOHanalyzer); figures `convergence.png`, `ecdf.png`.\n";
+        "(IOHprofiler format for IOHanalyzer); figures `convergence`, `ecdf` (.pdf, .png).\n";
   return md.str();
 }
 

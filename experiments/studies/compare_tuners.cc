@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "experiments/setup/threads.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/landscape.h"
@@ -55,6 +56,7 @@ class GradingRunner final : public ExperimentRunner {
   int num_outputs() const override { return measured_->num_outputs(); }
   double sample_time() const override { return measured_->sample_time(); }
   bool noisy() const override { return measured_->noisy(); }
+  double output_noise_sigma() const override { return measured_->output_noise_sigma(); }
   void Run(const ExperimentInput& input, Trace* trace) const override {
     const auto start = std::chrono::steady_clock::now();
     measured_->Run(input, trace);
@@ -87,14 +89,21 @@ class GradingRunner final : public ExperimentRunner {
 };
 
 // After every experiment: the best noise-free J of the evaluated points (COCO's record) and the
-// noise-free J of the recommendation (the best measured point, Nevergrad's grading).
+// noise-free J of the recommendation — the point the tuner would hand over (Problem::Recommend:
+// IFT's iterate, CMA-ES's mean, BO's posterior-mean minimiser, ...), or its best measured point
+// when it never recommends (Nevergrad's grading). A recommendation is graded lazily: when the
+// next experiment runs at it, that experiment's noise-free J is used; otherwise one uncounted
+// noise-free run grades it (Finish() does so for the last one).
 class Recorder final : public ExperimentObserver {
  public:
-  explicit Recorder(const GradingRunner& runner) : runner_(runner) {}
+  Recorder(const GradingRunner& runner, const StudySetup& setup) : runner_(runner), setup_(setup) {}
   void OnExperiment(const ExperimentRecord& r) override {
     const double clean = runner_.last_clean_J();
     best_clean_ = std::min(best_clean_, clean);
-    if (!r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
+    if (pending_) {
+      recommended_clean_ = !r.injected && r.rho == recommended_ ? clean : setup_.CleanJ(recommended_);
+      pending_ = false;
+    } else if (!explicit_ && !r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
       best_measured_ = r.J;
       recommended_clean_ = clean;
       recommended_ = r.rho;
@@ -102,12 +111,27 @@ class Recorder final : public ExperimentObserver {
     best.push_back(best_clean_);
     recommended.push_back(recommended_clean_);
   }
+  void OnRecommendation(const GainVector& rho) override {
+    explicit_ = true;
+    if (recommended_.size() == rho.size() && recommended_ == rho) return;
+    recommended_ = rho;
+    pending_ = true;
+  }
+  // Grades a recommendation made after the last experiment (as of that experiment).
+  void Finish() {
+    if (!pending_ || recommended.empty()) return;
+    recommended_clean_ = setup_.CleanJ(recommended_);
+    recommended.back() = recommended_clean_;
+    pending_ = false;
+  }
   std::vector<double> best, recommended;
   GainVector recommended_;
 
  private:
   const GradingRunner& runner_;
+  const StudySetup& setup_;
   double best_clean_ = kInf, best_measured_ = kInf, recommended_clean_ = kInf;
+  bool explicit_ = false, pending_ = false;
 };
 
 CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::string& tuner, int r,
@@ -124,7 +148,7 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
       setup.RunnerWithNoiseSeed(StreamSeed(config.noise.seed ^ seed, static_cast<std::uint64_t>(r))),
       setup.clean_runner, setup.lambda.value);
   Problem problem(grading, setup.lambda.value, setup.gains.box, config.compare.budget);
-  Recorder recorder(*grading);
+  Recorder recorder(*grading, setup);
   TuneOptions tune;
   tune.budget = config.compare.budget;
   tune.max_iterations = config.compare.budget;  // the budget is the binding limit
@@ -139,6 +163,7 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
     run.reason = "failure";
     run.message = e.what();
   }
+  recorder.Finish();
   run.experiments = problem.experiments_used();
   run.experiment_seconds = grading->seconds();
   run.best_clean = recorder.best;
@@ -541,8 +566,7 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
   CompareResult result;
   result.repetitions = config.compare.repetitions;
   result.budget = config.compare.budget;
-  result.threads = options.threads > 0 ? options.threads
-                                       : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  result.threads = ResolveThreads(options.threads, "compare");
   result.targets = CocoTargets();
   result.instances = Instances(config, options);
   if (result.instances.empty()) throw ConfigError("compare: the selection holds no problem instance");

@@ -12,14 +12,15 @@
 #include <thread>
 
 #include <fmt/format.h>
-#include <tbb/global_control.h>
-#include <tbb/parallel_for.h>
+
+#include "tuners/batch.h"
 
 namespace tunebench {
 
 CostParts EvaluateCostParts(const ExperimentRunner& runner, const GainVector& rho) {
   ExperimentInput input;
   input.gains = rho;
+  input.recording = TraceRecording::kTuning;  // J needs y and w only
   Trace trace;
   runner.Run(input, &trace);
   return ComputeCostParts(trace);
@@ -51,33 +52,32 @@ ProgressCallback TerminalProgress(const std::string& label) {
 
 namespace {
 
-// The grid, in parallel: each point writes only its own slot, so any thread count gives the
-// same bits.
+// The grid, in parallel (tuners/batch.h): each point writes only its own slot, so any thread count
+// gives the same bits.
 void FillGrid(const ExperimentRunner& runner, double lambda, const GainBox& box, int points,
               int threads, const ProgressCallback& progress, Landscape* out) {
-  out->grid.resize(static_cast<std::size_t>(points) * points);
+  const int total = points * points;
   auto axis = [&](int d, int i) {
     const double lo = std::log(box.lower[d]), hi = std::log(box.upper[d]);
     return std::exp(lo + (hi - lo) * i / (points - 1));
   };
-  const int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
-                            static_cast<std::size_t>(workers));
-  std::atomic<int> done{0};
-  std::mutex print;
-  tbb::parallel_for(0, points * points, [&](int idx) {
-    GainVector rho(2);
-    rho << axis(0, idx / points), axis(1, idx % points);
-    const CostParts parts = EvaluateCostParts(runner, rho);
-    out->grid[static_cast<std::size_t>(idx)] = {{rho[0], rho[1]}, parts.Total(lambda),
-                                                parts.tracking, parts.effort};
-    const int n = ++done;
-    if (progress && (n % 64 == 0 || n == points * points)) {
-      std::lock_guard<std::mutex> lock(print);
-      progress(n, points * points);
-    }
-  });
-  out->experiments = points * points;
+  std::vector<GainVector> rhos(static_cast<std::size_t>(total), GainVector(2));
+  for (int idx = 0; idx < total; ++idx) {
+    rhos[static_cast<std::size_t>(idx)] << axis(0, idx / points), axis(1, idx % points);
+  }
+  std::function<void(int)> done;
+  if (progress) {
+    done = [&](int n) {
+      if (n % 64 == 0 || n == total) progress(n, total);
+    };
+  }
+  const std::vector<CostParts> parts = BatchCostParts(runner, rhos, threads, done);
+  out->grid.resize(static_cast<std::size_t>(total));
+  for (std::size_t i = 0; i < rhos.size(); ++i) {
+    out->grid[i] = {{rhos[i][0], rhos[i][1]}, parts[i].Total(lambda), parts[i].tracking,
+                    parts[i].effort};
+  }
+  out->experiments = total;
 }
 
 }  // namespace
@@ -97,7 +97,11 @@ Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const 
   out.names = {box.name(0), box.name(1)};
   FillGrid(runner, lambda, box, points, threads, progress, &out);
 
-  // Compass search in log coordinates from the best grid point (deterministic).
+  // Compass search in log coordinates from the best grid point (deterministic): the four moves
+  // in the order (+ρ1, −ρ1, +ρ2, −ρ2), the first that improves is taken, else the step halves.
+  // With several workers the moves are tried in chunks of that many at once, and a chunk is
+  // read in order up to its first improvement: the moves and the count of experiments are the
+  // one-at-a-time search's (the rest of the chunk is work thrown away).
   const auto best = std::min_element(out.grid.begin(), out.grid.end(),
                                      [](const auto& a, const auto& b) { return a.J < b.J; });
   Eigen::Vector2d x(std::log(best->gains[0]), std::log(best->gains[1]));
@@ -105,18 +109,32 @@ Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const 
   double step = std::log(box.upper[0] / box.lower[0]) / (points - 1);
   const Eigen::Vector2d lo(std::log(box.lower[0]), std::log(box.lower[1]));
   const Eigen::Vector2d hi(std::log(box.upper[0]), std::log(box.upper[1]));
+  const std::size_t chunk = static_cast<std::size_t>(BatchWorkers(threads));
   while (step > 1e-6) {
-    bool improved = false;
-    for (int d = 0; d < 2 && !improved; ++d) {
+    std::vector<Eigen::Vector2d> moves;
+    std::vector<GainVector> rhos;
+    for (int d = 0; d < 2; ++d) {
       for (double sign : {1.0, -1.0}) {
         Eigen::Vector2d y = x;
         y[d] = std::clamp(y[d] + sign * step, lo[d], hi[d]);
         GainVector rho(2);
         rho << std::exp(y[0]), std::exp(y[1]);
-        const double fy = EvaluateJ(runner, lambda, rho);
+        moves.push_back(y);
+        rhos.push_back(rho);
+      }
+    }
+    bool improved = false;
+    for (std::size_t first = 0; first < moves.size() && !improved; first += chunk) {
+      const std::size_t last = std::min(moves.size(), first + chunk);
+      const std::vector<GainVector> tried(rhos.begin() + static_cast<std::ptrdiff_t>(first),
+                                          rhos.begin() + static_cast<std::ptrdiff_t>(last));
+      const std::vector<CostParts> parts =
+          BatchCostParts(runner, tried, static_cast<int>(tried.size()));
+      for (std::size_t j = first; j < last; ++j) {
+        const double fy = parts[j - first].Total(lambda);
         ++out.experiments;
         if (fy < fx) {
-          x = y;
+          x = moves[j];
           fx = fy;
           improved = true;
           break;
@@ -132,14 +150,24 @@ Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const 
 }
 
 GainVector FiniteDifferenceGradient(const ExperimentRunner& runner, double lambda,
-                                    const GainVector& rho, double h) {
-  GainVector g(rho.size());
-  for (int j = 0; j < rho.size(); ++j) {
+                                    const GainVector& rho, double h, int threads) {
+  const int n = static_cast<int>(rho.size());
+  std::vector<GainVector> points;  // ρ + d_j e_j, ρ − d_j e_j for j = 0 … n − 1
+  for (int j = 0; j < n; ++j) {
     GainVector plus = rho, minus = rho;
     const double dj = h * rho[j];
     plus[j] += dj;
     minus[j] -= dj;
-    g[j] = (EvaluateJ(runner, lambda, plus) - EvaluateJ(runner, lambda, minus)) / (2 * dj);
+    points.push_back(plus);
+    points.push_back(minus);
+  }
+  const std::vector<CostParts> parts = BatchCostParts(runner, points, threads);
+  GainVector g(n);
+  for (int j = 0; j < n; ++j) {
+    const double dj = h * rho[j];
+    g[j] = (parts[2 * static_cast<std::size_t>(j)].Total(lambda) -
+            parts[2 * static_cast<std::size_t>(j) + 1].Total(lambda)) /
+           (2 * dj);
   }
   return g;
 }

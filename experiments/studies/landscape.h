@@ -1,5 +1,6 @@
-// Ground truth on a two-gain box: J on a log-spaced grid (in parallel), polished by a compass
-// search in log-gain coordinates; and central finite differences of J in any dimension.
+// Ground truth on a two-gain box: J on a log-spaced grid (a batch over threads, tuners/batch.h),
+// polished by a compass search in log-gain coordinates; and central finite differences of J in
+// any dimension. Every experiment here records the tuning trace (y, w, τ): only J is read.
 #pragma once
 
 #include <array>
@@ -37,14 +38,16 @@ void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out);
 // Called with (grid points done, total) as the grid fills, from one thread at a time.
 using ProgressCallback = std::function<void(int done, int total)>;
 
-// `points` per axis (3 … 2000); `threads` workers (0: all cores; results do not depend on it).
-// Throws std::invalid_argument unless the box has exactly two log-scale gains.
+// `points` per axis (3 … 2000); `threads` workers (0: all cores, 1: this thread only; results do
+// not depend on it: the polish tries its moves `threads` at a time but takes the one-at-a-time
+// search's, and counts its experiments). Throws std::invalid_argument unless the box has
+// exactly two log-scale gains.
 Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const GainBox& box,
                            int points, int threads, const ProgressCallback& progress = {});
 
-// Central differences of J at ρ with relative step h (2n experiments).
+// Central differences of J at ρ with relative step h (2n experiments, a batch on `threads`).
 GainVector FiniteDifferenceGradient(const ExperimentRunner& runner, double lambda,
-                                    const GainVector& rho, double h);
+                                    const GainVector& rho, double h, int threads = 1);
 
 // A progress line on a terminal ("\r  label: done/total ...") and nothing in logs.
 ProgressCallback TerminalProgress(const std::string& label);

@@ -14,6 +14,9 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/io/trace_csv.h"
+#include "experiments/suite/truth.h"
+#include "lib/sim/batch.h"
+#include "experiments/studies/verdict.h"
 #include "experiments/tuner_registry.h"
 #include "tuners/ift/ift_tuner.h"
 
@@ -65,8 +68,6 @@ void WriteIterationsCsv(const fs::path& path, const TuneSummary& s, std::size_t 
     }
   });
 }
-
-std::string Verdict(bool holds) { return holds ? "holds" : "does not hold"; }
 
 double Rel(const GainVector& a, const GainVector& b) { return (a - b).norm() / b.norm(); }
 
@@ -167,8 +168,12 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
 
   // p = 2 (the paper's) for 50 iterations — its first 8 are the 8-iteration run, since the
   // simulation is deterministic — and p = 1, p = 0 from the same start.
+  // The three runs are independent: one per worker (the same bits on any number of threads).
   std::cout << "  IFT runs (p = 2, 1, 0; 50 iterations each)\n";
-  r.runs = {RunIft(setup, r.a, 2, 50), RunIft(setup, r.a, 1, 50), RunIft(setup, r.a, 0, 50)};
+  r.runs.resize(3);
+  ParallelForEach(3, r.threads, [&](std::size_t i, Trace* /*scratch*/) {
+    r.runs[i] = RunIft(setup, r.a, 2 - static_cast<int>(i), 50);
+  });
   const auto& tr = r.runs[0].summary.trace;
   r.rho8 = tr.size() > 8 ? tr[8].rho : tr.back().rho;
   r.rho50 = tr.size() > 50 ? tr[50].rho : tr.back().rho;
@@ -176,10 +181,17 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
   std::cout << "  controller comparison: i = 0, i = 8, ARC, nominal\n";
   r.comparison = RunControllerComparison(config, setup.gains.initial, TunedGains{r.rho8});
 
-  std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {} threads\n",
-                           options.grid_points, options.grid_points, r.threads);
-  r.landscape = ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box,
-                                 options.grid_points, r.threads, TerminalProgress("landscape"));
+  // The landscape is the problem's ground truth: read from the truth cache when it holds a
+  // valid one (its experiments rerun to the same bits), else computed and cached.
+  std::string note;
+  bool cached = false;
+  r.landscape = CachedLandscape(setup, options.grid_points, kDefaultTruthDir, r.threads,
+                                /*refresh=*/false, &note, TerminalProgress("landscape"), &cached);
+  if (!note.empty()) std::cout << "  " << note << "\n";
+  std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {}\n", options.grid_points,
+                           options.grid_points,
+                           cached ? fmt::format("from the cache in {}", kDefaultTruthDir)
+                                  : fmt::format("computed on {} threads", r.threads));
   r.rho_end = r.runs[0].summary.final_rho;
   GradientCheck(setup, r.rho_end, &r.ift_end, &r.fd_end);
   GradientCheck(setup, setup.gains.initial, &r.ift_0, &r.fd_0);
@@ -190,36 +202,29 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
 namespace {
 
 std::string ClaimsSection(const ReproductionResult& r) {
+  // The verdicts and their tolerances live in experiments/studies/verdict.h (tested with
+  // synthetic results in tests/golden_test.cc); the paper's numbers used elsewhere in this file
+  // must be the ones judged there.
+  static_assert(kPaperJ0 == PaperClaims::kJ0 && kPaperJ8 == PaperClaims::kJ8 &&
+                kPaperKp8 == PaperClaims::kKp8 && kPaperKd8 == PaperClaims::kKd8 &&
+                kPaperDeltaKp50 == PaperClaims::kDeltaKp50 &&
+                kPaperDeltaKd50 == PaperClaims::kDeltaKd50);
   const auto& tr = r.runs[0].summary.trace;
   const bool have8 = tr.size() > 8, have50 = tr.size() > 50;
-  const double J0 = have8 ? tr[0].J : NAN, J8 = have8 ? tr[8].J : NAN;
-  const double J50 = have50 ? tr[50].J : NAN;
-  const ControllerMetrics& m0 = r.comparison.metrics[0];
-  const ControllerMetrics& m8 = r.comparison.metrics[1];
-  const double initial = r.comparison.initial_error;
-  const GainVector& rho8 = r.rho8;
-  const GainVector& rho50 = r.rho50;
-  std::ostringstream s;
-  s << "## The paper's claims (docs/reproduction.md)\n\n"
-    << "| claim | paper | tunebench | verdict |\n|---|---|---|---|\n"
-    << fmt::format("| J(ρ0) | ≈ 2.52 | {:.4f} | holds by construction (λ is calibrated to it) |\n", J0)
-    << fmt::format("| J after 8 iterations | ≈ 0.75 | {:.4f} | {} (within 10 %) |\n", J8,
-                   Verdict(std::abs(J8 - kPaperJ8) <= 0.1 * kPaperJ8))
-    << fmt::format("| kP after 8 | 40 → 40.32 | 40 → {:.4f} | {} (ΔkP within 25 %) |\n", rho8[0],
-                   Verdict(std::abs(rho8[0] - kPaperKp8) <= 0.25 * (kPaperKp8 - 40)))
-    << fmt::format("| kD after 8 | 0.1 → 1.2 | 0.1 → {:.4f} | {} (ΔkD within 25 %) |\n", rho8[1],
-                   Verdict(std::abs(rho8[1] - kPaperKd8) <= 0.25 * (kPaperKd8 - 0.1)))
-    << fmt::format("| kP from 8 to 50 | +0.04 | {:+.4f} | {} (within 0.04) |\n",
-                   rho50[0] - rho8[0], Verdict(std::abs(rho50[0] - rho8[0] - kPaperDeltaKp50) <= 0.04))
-    << fmt::format("| kD from 8 to 50 | +0.1 | {:+.4f} | {} (within 0.1) |\n", rho50[1] - rho8[1],
-                   Verdict(std::abs(rho50[1] - rho8[1] - kPaperDeltaKd50) <= 0.1))
-    << fmt::format("| J steady after 8 | no distinct variation | J8 = {:.4f}, J50 = {:.4f} ({:+.1f} %) | {} (change below 10 %) |\n",
-                   J8, J50, 100 * (J50 - J8) / J8, Verdict(std::abs(J50 - J8) <= 0.1 * J8))
-    << fmt::format("| tuned controller removes the error within about one period | yes | late-period RMS of β1: i = 0 {:.3g}, i = 8 {:.3g} rad (initial {:.3g}) | {} (late RMS below 10 % of the initial error) |\n",
-                   m0.rms_error_late, m8.rms_error_late, initial, Verdict(m8.rms_error_late <= 0.1 * initial))
-    << fmt::format("| the untuned one does not | yes | i = 0 late RMS / initial = {:.2f} | {} |\n\n",
-                   m0.rms_error_late / initial, Verdict(m0.rms_error_late > 0.1 * initial));
-  return s.str();
+  ReproductionClaimInputs in;
+  in.J0 = have8 ? tr[0].J : NAN;
+  in.J8 = have8 ? tr[8].J : NAN;
+  in.J50 = have50 ? tr[50].J : NAN;
+  in.kp0 = r.setup->gains.initial[0];
+  in.kd0 = r.setup->gains.initial[1];
+  in.kp8 = r.rho8[0];
+  in.kd8 = r.rho8[1];
+  in.kp50 = r.rho50[0];
+  in.kd50 = r.rho50[1];
+  in.late_rms_i0 = r.comparison.metrics[0].rms_error_late;
+  in.late_rms_i8 = r.comparison.metrics[1].rms_error_late;
+  in.initial_error = r.comparison.initial_error;
+  return ReproductionClaimsMarkdown(in);
 }
 
 std::string OptimumSection(const ReproductionResult& r) {
@@ -293,9 +298,28 @@ std::string LateErrorSection(const ReproductionResult& r) {
     << "`iterations_8.csv`, `iterations_50.csv` (p = 2), `iterations_50_p1.csv`, "
        "`iterations_50_p0.csv`; traces `trace_i0.csv`, `trace_i8.csv`, `trace_arc.csv`, "
        "`trace_nominal_controller.csv`, `trace_i8_nominal_plant.csv`; `controllers.csv`; "
-       "`landscape.csv`; `config.toml`, `manifest.json`; figures `fig4_iterations_8.png`, "
-       "`fig5_constraint_error.png`, `fig6_iterations_50.png`, `fig7_constraint_comparison.png`, "
-       "`fig8_tau1.png`, `fig9_tau2.png`.\n";
+       "`landscape.csv`; `config.toml`, `manifest.json`; figures, each as `.pdf` and 300 dpi "
+       "`.png`: `fig4_iterations_8`, `fig5_constraint_error`, `fig6_iterations_50`, "
+       "`fig7_constraint_comparison`, `fig8_torques`, `landscape` (drawn by "
+       "`notebooks-data/plot_reproduce.py`).\n\n"
+       "## Figures\n\n"
+       "- `fig4_iterations_8`: IFT's first 8 iterations from ρ0 with the p = 2 schedule: "
+       "(a) J(ρi), (b) kP and (c) kD against the iteration i (the paper's Fig. 4).\n"
+       "- `fig5_constraint_error`: the constraint error θ1 + θ2 over one period with the untuned "
+       "gains (i = 0), the tuned gains (i = 8), and the tuned gains on the plant without mass "
+       "uncertainty; the desired value is 0 (Fig. 5).\n"
+       "- `fig6_iterations_50`: as `fig4_iterations_8`, over 50 iterations (Fig. 6).\n"
+       "- `fig7_constraint_comparison`: θ1 + θ2 of the tuned robust controller against Chen's ARC "
+       "(docs/arc.md) (Fig. 7).\n"
+       "- `fig8_torques`: the input torques (a) τ1 and (b) τ2 of the untuned and the tuned robust "
+       "controller and of ARC (Figs. 8 and 9 in one figure). The robust controller gives τ1 = τ2 "
+       "on this task: with B = I and the single constraint A = [1 1], its gain is K = Aᵀ/g = "
+       "[1, 1]ᵀ/g with the scalar g = A M̄⁻¹ Aᵀ, and τ = μ1 + μ2 = K (b − A M̄⁻¹ Q̄ + w) is a "
+       "multiple of K (docs/controller.md). ARC's feedback −M̄(κ v + γ Π μ) is not along [1, 1]ᵀ "
+       "(M̄ couples the joints; docs/arc.md), so its two torques differ.\n"
+       "- `landscape`: J on the log grid of the gain box (`--grid` points per axis) on a log "
+       "colour scale, the grid's minimum ρ*, and the paths of the three 50-iteration IFT runs "
+       "(p = 2, 1, 0) from ρ0 (open circle) to their last iterate.\n";
   return s.str();
 }
 

@@ -9,13 +9,17 @@
 //
 // The cache file is <cache_dir>/<key>.json, key = a hash of the problem's effective values
 // (scenario, simulation, controller, gain space, λ) and of the procedure's version; a file that
-// does not validate is reported and recomputed, never trusted.
+// does not validate is reported and recomputed, never trusted. For a two-gain problem the file
+// also holds the whole landscape (grid, parts of J, polish), which `reproduce` reads back
+// (CachedLandscape) instead of recomputing it; a landscape is only trusted after two of its
+// experiments have been rerun and give the same bits, so a changed simulation is noticed.
 #pragma once
 
 #include <string>
 #include <vector>
 
 #include "experiments/setup/setup.h"
+#include "experiments/studies/landscape.h"
 
 namespace tunebench {
 
@@ -32,12 +36,33 @@ struct GroundTruth {
 // The hash of what the truth depends on (not the tuner, the noise or the compare keys other than
 // compare.grid_points).
 std::string TruthKey(const Config& config);
-// Computes the truth of a (noise-free) set-up; `threads` workers, deterministic.
-GroundTruth ComputeGroundTruth(const StudySetup& setup, int threads);
+// Computes the truth of a (noise-free) set-up; `threads` workers, deterministic. `progress`
+// (may be empty) is called with (experiments done, planned) as it goes; `landscape` (may be
+// null) receives the landscape of a two-gain problem.
+GroundTruth ComputeGroundTruth(const StudySetup& setup, int threads,
+                               const ProgressCallback& progress = {},
+                               Landscape* landscape = nullptr);
 // The cached truth if valid, else computed and written to the cache (atomically). `refresh`
 // recomputes anyway. `note` (may be null) receives one line when a cache file was unusable.
+// While computing, a progress line is shown on a terminal (`progress`, or a default one).
 GroundTruth CachedGroundTruth(const Config& config, const std::string& cache_dir, int threads,
-                              bool refresh, std::string* note);
+                              bool refresh, std::string* note,
+                              const ProgressCallback& progress = {});
+
+// The landscape of a two-gain set-up on a `points` × `points` grid — ComputeLandscape on its
+// noise-free runner with its λ and box, which is its ground truth when points =
+// compare.grid_points — read from the truth cache of the set-up's configuration with
+// compare.grid_points = points when the file holds a valid one, else computed (with `progress`)
+// and written there together with the truth. Valid means: the JSON parses, key and version
+// match, the sizes and λ agree, and two of its experiments (a grid point and the polished
+// optimum) rerun to the same bits. `note` (may be null) receives one line naming the file when
+// it existed but could not be used. `from_cache` (may be null) says which happened.
+Landscape CachedLandscape(const StudySetup& setup, int points, const std::string& cache_dir,
+                          int threads, bool refresh, std::string* note,
+                          const ProgressCallback& progress = {}, bool* from_cache = nullptr);
+
+// Where the commands keep the cache (relative to the working directory).
+inline constexpr const char* kDefaultTruthDir = "notebooks-data/results/truth";
 
 inline constexpr int kTruthStarts = 8;
 inline constexpr int kTruthStartBudget = 150;

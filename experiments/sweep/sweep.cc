@@ -28,6 +28,7 @@
 
 #include "experiments/io/atomic_file.h"
 #include "experiments/setup/setup.h"
+#include "experiments/setup/threads.h"
 #include "experiments/sweep/tuning_run.h"
 
 namespace tunebench {
@@ -474,8 +475,7 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
       todo.push_back(run);
     }
   }
-  const int threads = options.threads > 0 ? options.threads
-                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = ResolveThreads(options.threads, "sweep");
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(threads));
   std::atomic<int> done{0}, failed{0}, elsewhere{0};

@@ -20,11 +20,8 @@
 // (repetitions × the number of values of every axis), so `sweep --dry-run` of a 10^9-run study
 // reports its size at once instead of building it.
 //
-// Exit codes of the commands built on this (experiments/commands/sweep.cc), beside 0 (done),
-// 1 (a run or rerun failed or differs) and 2 (bad input: nothing written):
-//   kExitDamagedRuns = 3: merge or rerun found damaged or incomplete run folders (each listed on
-//   stderr with the file and what is wrong); merge wrote nothing. Sweeping the study again
-//   re-runs exactly those runs.
+// merge and rerun exit kExitDamagedRuns (experiments/commands/commands.h) when they find damaged
+// or incomplete run folders.
 #pragma once
 
 #include <cstdint>
@@ -39,7 +36,6 @@
 
 namespace tunebench {
 
-inline constexpr int kExitDamagedRuns = 3;
 inline constexpr std::uint64_t kMaxStudyRuns = 100000;
 inline constexpr int kMaxShards = 1000000;
 

@@ -65,6 +65,8 @@ class ArcController final : public Controller {
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
   const Options& options() const { return options_; }
+  const UdwadiaKalaba& uk() const { return uk_; }  // the nominal model and its options
+  const BoundedMatrix<kMaxConstraints, kMaxConstraints>& P() const { return P_; }  // h × h
 
  private:
   UdwadiaKalaba uk_;

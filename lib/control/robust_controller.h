@@ -47,6 +47,7 @@ class RobustController final : public Controller {
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
   const Gains& gains() const { return gains_; }
+  const UdwadiaKalaba& uk() const { return uk_; }  // the nominal model and its options
 
  private:
   UdwadiaKalaba uk_;
@@ -67,6 +68,7 @@ class NominalController final : public Controller {
   int num_gains() const override { return 0; }
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
+  const UdwadiaKalaba& uk() const { return uk_; }
 
  private:
   UdwadiaKalaba uk_;

@@ -46,6 +46,7 @@ class UdwadiaKalaba {
                const ConstraintValues& cv, UdwadiaKalabaTerms* out, std::string* error) const;
 
   const MechanicalSystem& system() const { return *system_; }
+  const Options& options() const { return options_; }
 
  private:
   // Compute() for h = 1 and B = I after M̄, Q̄ are filled: the same law with scalar loops.

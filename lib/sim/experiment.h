@@ -45,6 +45,11 @@ struct SimulationOptions {
   double relative_tolerance = 1e-10;               // dopri5 only
   double velocity_bound = 1e3;                     // |q̇_i| > bound ends the run as diverged
   NoiseOptions noise;
+  // Digital RK4 runs of the shipped two-link manipulator take a fused loop (one set of
+  // trigonometric values per stage shared by plant and controller, the robust, nominal and ARC
+  // laws for θ1 + θ2 = 0 written out) whose results are bit-identical to the general loop
+  // (tests/performance_paths_test.cc). false forces the general loop (tests, benchmarks).
+  bool fused_loop = true;
   // Returns false and sets *error naming the field, the value and what was expected.
   bool IsValid(std::string* error) const;
 };
@@ -57,9 +62,13 @@ struct ExperimentInput {
   GainVector gains;                            // ρ, controller.num_gains() entries
   const Eigen::MatrixXd* reference = nullptr;  // N × h samples r_k; null means r = 0. Not owned.
   std::uint64_t experiment_index = 0;          // selects the noise stream
+  // Which signals the trace keeps (trace.h): every one (trace CSVs, tests of the loop), or only
+  // y, w and τ — what J, IFT and the graders read — which is what tuners should ask for.
+  TraceRecording recording = TraceRecording::kFull;
 };
 
 class TrueParameterTable;  // experiment.cc
+struct FusedPlan;          // experiment.cc
 
 class Experiment {
  public:
@@ -80,15 +89,19 @@ class Experiment {
   int num_constraints() const { return scenario_.constraint->num_constraints(); }
 
  private:
-  // The loop, for an integrator state of kSize doubles (instantiated in experiment.cc).
+  // The general loop, for an integrator state of kSize doubles (instantiated in experiment.cc).
   template <int kSize>
   void RunWithStateSize(const ExperimentInput& input, Trace* trace) const;
+  // The fused loop of the two-link manipulator (experiment.cc), for one of its laws.
+  template <class Law>
+  void RunFused(const Law& law, const ExperimentInput& input, Trace* trace) const;
 
   Scenario scenario_;
   std::shared_ptr<const Controller> controller_;
   SimulationOptions options_;
   int num_samples_ = 0;
   std::shared_ptr<const TrueParameterTable> parameter_table_;  // RK4's stage times, or null
+  std::shared_ptr<const FusedPlan> fused_;  // what the fused loop needs, or null (general loop)
 };
 
 }  // namespace tunebench

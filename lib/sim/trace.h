@@ -16,6 +16,14 @@ enum class ExperimentOutcome {
 };
 std::string ToString(ExperimentOutcome outcome);
 
+// Which signals a run records (ExperimentInput::recording).
+enum class TraceRecording {
+  kFull,    // every signal of the trace below
+  kTuning,  // y, w and τ only: what J, its residuals, IFT and compare's grading read. t, q, q̇,
+            // μ1, μ2, ẏ and r keep 0 rows (their columns), so nothing can mistake them for data
+};
+std::string ToString(TraceRecording recording);  // "full" | "tuning"
+
 struct ExperimentStatus {
   ExperimentOutcome outcome = ExperimentOutcome::kCompleted;
   double time = 0.0;       // [s] end of the run: Tp when completed, else when it failed
@@ -27,7 +35,7 @@ struct ExperimentStatus {
 
 // Signals at the samples t_k = k T, k = 0 … N−1; row k of each matrix is sample k. τ_k is the
 // torque held over [t_k, t_{k+1}). A failed run keeps the rows it recorded
-// (num_recorded < num_samples); the rest are NaN.
+// (num_recorded < num_samples); the rest are NaN. A kTuning trace has only y, w and τ.
 struct Trace {
   double sample_time = 0.0;  // T [s]
   int num_samples = 0;       // N
@@ -38,9 +46,11 @@ struct Trace {
   Eigen::MatrixXd y, ydot;   // N × h: measured β1 and β2
   Eigen::MatrixXd r, w;      // N × h: reference and the feedback signal (u of J)
   ExperimentStatus status;
+  TraceRecording recording = TraceRecording::kFull;  // which of the signals above were recorded
 
-  // Sizes every buffer; reuses existing storage when the sizes already match.
-  void Resize(int N, int n, int m, int h);
+  // Sizes every buffer (those `recording` leaves out to 0 rows); reuses existing storage when
+  // the sizes already match.
+  void Resize(int N, int n, int m, int h, TraceRecording recording = TraceRecording::kFull);
 };
 
 }  // namespace tunebench

@@ -236,6 +236,75 @@ int BayesianOptimizer::BestPosteriorIndex() {
   return best;
 }
 
+namespace {
+
+struct MeanObjective {
+  const GaussianProcess* gp = nullptr;
+  int dim = 0;
+  double best_value = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd best_u;
+
+  double operator()(const double* x, double* grad) {
+    const Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(x, dim);
+    double mean = 0.0, variance = 0.0;
+    Eigen::VectorXd g;
+    gp->Predict(u, &mean, &variance, grad != nullptr ? &g : nullptr);
+    if (grad != nullptr) {
+      for (int i = 0; i < dim; ++i) grad[i] = std::isfinite(g[i]) ? g[i] : 0.0;
+    }
+    if (mean < best_value) {
+      best_value = mean;
+      best_u = u;
+    }
+    return mean;
+  }
+};
+
+double MeanThunk(unsigned /*n*/, const double* x, double* grad, void* data) {
+  return (*static_cast<MeanObjective*>(data))(x, grad);
+}
+
+}  // namespace
+
+Eigen::VectorXd BayesianOptimizer::MinimizePosteriorMean() {
+  std::vector<std::pair<double, int>> starts;
+  for (int i = 0; i < size(); ++i) {
+    if (!std::isfinite(J_[static_cast<std::size_t>(i)])) continue;
+    starts.push_back({0.0, i});
+  }
+  if (starts.empty()) return Eigen::VectorXd();
+  Fit();
+  for (auto& [mean, i] : starts) {
+    double variance = 0.0;
+    gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, &variance);
+  }
+  std::stable_sort(starts.begin(), starts.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  MeanObjective objective;
+  objective.gp = &gp_;
+  objective.dim = dim_;
+  objective.best_value = starts[0].first;
+  objective.best_u = U_[static_cast<std::size_t>(starts[0].second)];
+  nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(dim_));
+  opt.set_lower_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 0.0));
+  opt.set_upper_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 1.0));
+  opt.set_min_objective(MeanThunk, &objective);
+  opt.set_maxeval(kPolishEvaluations);
+  opt.set_ftol_rel(1e-12);
+  opt.set_xtol_rel(1e-10);
+  for (std::size_t s = 0; s < std::min<std::size_t>(3, starts.size()); ++s) {
+    const Eigen::VectorXd& start = U_[static_cast<std::size_t>(starts[s].second)];
+    std::vector<double> x(start.data(), start.data() + dim_);
+    double f = 0.0;
+    try {
+      opt.optimize(x, f);
+    } catch (const std::exception&) {
+      // Roundoff-limited or a failed line search: the best point seen is kept.
+    }
+  }
+  return objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
+}
+
 double BayesianOptimizer::Acquisition(const Eigen::VectorXd& u, Eigen::VectorXd* gradient) const {
   double mu = 0.0, var = 0.0;
   Eigen::VectorXd dmu, dvar;
@@ -439,6 +508,18 @@ void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions
     const double J = problem.Cost(trace);
     bo.Add(u, J);
     evaluated.push_back(rho);
+    // The recommendation: the best measured point during the initial design, then the GP's
+    // posterior-mean minimiser (the fit is the one the next proposal uses).
+    if (i + 1 < static_cast<int>(design.size())) {
+      if (problem.best_rho().allFinite()) problem.Recommend(problem.best_rho());
+    } else {
+      try {
+        const Eigen::VectorXd best = bo.MinimizePosteriorMean();
+        if (best.size() == n) problem.Recommend(to_rho(best));
+      } catch (const std::exception&) {
+        // A failed fit keeps the previous recommendation; Propose reports the failure.
+      }
+    }
 
     IterationInfo info;
     info.iteration = i;

@@ -152,6 +152,10 @@ class BayesianOptimizer {
 
   // The observed finite point with the lowest posterior mean (refits when needed); −1 if none.
   int BestPosteriorIndex();
+  // The minimiser of the GP's posterior mean over the unit box (the recommendation): L-BFGS
+  // from the three observations of lowest posterior mean, the best kept. Fits the GP first.
+  // Empty when nothing finite was observed.
+  Eigen::VectorXd MinimizePosteriorMean();
   const Eigen::VectorXd& point(int i) const { return U_[static_cast<std::size_t>(i)]; }
 
   const GaussianProcess& gp() const { return gp_; }

@@ -191,9 +191,19 @@ class ExperimentResiduals final : public ceres::CostFunction {
     std::optional<GainVector> gradient;  // ∇_ρ J when a Jacobian was taken here
   };
 
+  // The configured step, raised under measurement noise to balance the noise's error in a
+  // forward difference (≈ √2 σ/h relative to the residuals' scale RMS(y)) against truncation
+  // (≈ h/2): h = √(2√2 σ/RMS(y)) ≈ 1.7 √(σ/RMS(y)), at most 0.5 (docs/tuners.md, "Noise").
   double Step(double xj) const {
-    return options_.log_gains ? options_.relative_step : options_.relative_step * std::abs(xj);
+    const double h = std::max(options_.relative_step, noise_step_);
+    return options_.log_gains ? h : h * std::abs(xj);
   }
+
+ public:
+  double noise_step() const { return noise_step_; }
+  double relative_cost_noise() const { return relative_cost_noise_; }
+
+ private:
 
   bool Experiment(const Eigen::VectorXd& x, Eigen::VectorXd* e, CostParts* parts) const {
     if (!problem_.Run(ToRho(x), &trace_)) {
@@ -202,6 +212,12 @@ class ExperimentResiduals final : public ceres::CostFunction {
     }
     if (parts != nullptr) *parts = problem_.Parts(trace_);
     if (!trace_.status.ok()) return false;
+    if (noise_step_ == 0 && problem_.output_noise_sigma() > 0 && trace_.num_recorded > 0) {
+      const int n = trace_.num_recorded;
+      const double rms = std::sqrt(trace_.y.topRows(n).squaredNorm() / (n * trace_.y.cols()));
+      if (rms > 0) noise_step_ = std::min(0.5, 1.7 * std::sqrt(problem_.output_noise_sigma() / rms));
+      relative_cost_noise_ = problem_.RelativeCostNoise(trace_);
+    }
     problem_.Residuals(trace_, e);
     return e->size() == num_residuals() && e->allFinite();
   }
@@ -220,6 +236,8 @@ class ExperimentResiduals final : public ceres::CostFunction {
   mutable CostParts cache_parts_;
   mutable std::vector<PointRecord> points_;
   mutable std::optional<GainVector> last_gradient_;
+  mutable double noise_step_ = 0.0;           // set from the first completed experiment
+  mutable double relative_cost_noise_ = 0.0;  // σ_J/J there
 };
 
 class FunctionCallback final : public ceres::IterationCallback {
@@ -295,6 +313,7 @@ void CeresTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
     const GainVector before = previous_rho;
     previous_rho = info.rho;
     summary->final_rho = info.rho;
+    problem.Recommend(info.rho);  // Ceres hands over its current point
     if (Tuner::ReportIteration(options, info, summary)) {
       ours = StopReason::kCallback;
       our_message = fmt::format("a callback stopped the run at iteration {}", s.iteration);
@@ -338,13 +357,19 @@ void CeresTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
       ceres::TerminationTypeToString(cs.termination_type), cs.message,
       counts_.point_experiments, counts_.probe_experiments, counts_.jacobians,
       counts_.reused_points);
+  const std::string noise_part =
+      residuals.noise_step() > 0
+          ? fmt::format("; difference step {:.3g} for output noise σ = {:.3g}",
+                        std::max(options_.relative_step, residuals.noise_step()),
+                        problem.output_noise_sigma())
+          : std::string();
   if (residuals.budget_spent()) ours = StopReason::kBudget;  // also when Ceres gave up first
   if (ours) {
     summary->reason = *ours;
     if (*ours == StopReason::kBudget) {
       our_message = fmt::format("the budget of {} experiments is spent", problem.budget());
     }
-    summary->message = our_message + "; " + ceres_part;
+    summary->message = our_message + "; " + ceres_part + noise_part;
     return;
   }
   switch (cs.termination_type) {
@@ -355,7 +380,13 @@ void CeresTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
     case ceres::USER_FAILURE:
     default: summary->reason = StopReason::kFailure; break;
   }
-  summary->message = ceres_part;
+  summary->message = ceres_part + noise_part;
+  if (summary->reason == StopReason::kConverged && problem.noisy()) {
+    summary->message += fmt::format(
+        "; under measurement noise (σ_J/J ≈ {:.2g}) Ceres' tolerances compare noisy values, so "
+        "this convergence may be the noise's, not an optimum's",
+        residuals.relative_cost_noise());
+  }
 }
 
 }  // namespace tunebench

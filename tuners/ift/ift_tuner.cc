@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
@@ -38,12 +40,35 @@ bool IftTuner::Options::IsValid(std::string* error) const {
                          injection_scale);
     return false;
   }
+  if (!(std::isfinite(lm_mu) && lm_mu > 0)) {
+    *error = fmt::format("tuner.ift.lm_mu = {} is invalid: expected a finite number > 0", lm_mu);
+    return false;
+  }
+  if (max_backtracks < 1 || max_backtracks > 1000) {
+    *error = fmt::format("tuner.ift.max_backtracks = {} is invalid: expected an integer in [1, 1000]",
+                         max_backtracks);
+    return false;
+  }
   return true;
 }
 
-IftTuner::IftTuner(const Options& options) : options_(options) {
+IftTuner::IftTuner(const Options& options, std::string name)
+    : options_(options), name_(std::move(name)) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+IftTuner::Options IftTuner::P1Variant(Options base) {
+  base.step_p = 1;
+  base.step_a = 10.0;
+  return base;
+}
+
+IftTuner::Options IftTuner::LmVariant(Options base) {
+  base.damping = Damping::kLevenbergMarquardt;
+  base.step_p = 0;
+  base.step_a = 1.0;
+  return base;
 }
 
 bool IftTuner::Accepts(const GainBox& box, std::string* error) const {
@@ -65,22 +90,83 @@ double IftTuner::StepSize(int k) const {
   return options_.step_a / std::pow(static_cast<double>(k), options_.step_p);
 }
 
-void IftTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
-                      TuneSummary* summary) {
+bool IftTuner::EstimateAt(Problem& problem, const GainVector& rho, const Trace& e1, int iteration,
+                          IftGradientEstimate* est, TuneSummary* summary) const {
   const bool third = options_.third_experiment == ThirdExperiment::kAlways ||
                      (options_.third_experiment == ThirdExperiment::kAuto && problem.noisy());
   const double s = options_.injection_scale;
   const double sign = options_.gradient == IftGradientVariant::kCorrected ? -1.0 : 1.0;
+  // Experiment 2: r² = −s·y¹ (corrected) or +s·y¹ (paper); experiment 3 when noisy.
+  const Eigen::MatrixXd reference = sign * s * e1.y;
+  Trace e2, e3;
+  auto refused = [&] {
+    summary->reason = StopReason::kBudget;
+    summary->message = fmt::format("the budget of {} experiments is spent inside iteration {}",
+                                   problem.budget(), iteration);
+    return false;
+  };
+  if (!problem.Run(rho, &e2, &reference)) return refused();
+  const Trace* y3 = &e1;
+  if (third) {
+    if (!problem.Run(rho, &e3)) return refused();
+    y3 = &e3;
+  }
+  for (const Trace* t : {static_cast<const Trace*>(&e2), y3}) {
+    if (!t->status.ok()) {
+      summary->reason = StopReason::kFailure;
+      summary->message = fmt::format(
+          "a gradient experiment at iteration {} did not complete ({}); a smaller "
+          "tuner.ift.injection_scale keeps experiment 2 closer to experiment 1",
+          iteration, t->status.message);
+      return false;
+    }
+  }
+  *est = EstimateIftGradient(e1, e2, *y3, rho, problem.lambda(), s, options_.gradient);
+  return true;
+}
 
-  GainVector rho = rho0;
-  GainVector last_step;
+bool IftTuner::Step(const Problem& problem, const GainVector& rho, const IftGradientEstimate& est,
+                    double gamma, double mu, int iteration, GainVector* next,
+                    TuneSummary* summary) const {
+  Eigen::Vector2d direction = est.gradient;
+  if (options_.gauss_newton) {
+    Eigen::Matrix2d R = est.R + options_.regularization * Eigen::Matrix2d::Identity();
+    R.diagonal() *= 1.0 + mu;  // Marquardt: R + μ diag R
+    const Eigen::LDLT<Eigen::Matrix2d> ldlt(R);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) {
+      summary->reason = StopReason::kFailure;
+      summary->message = fmt::format(
+          "the Gauss–Newton matrix R at iteration {} is singular; set tuner.ift.regularization > 0",
+          iteration);
+      return false;
+    }
+    direction = ldlt.solve(est.gradient);
+  }
+  *next = problem.box().Project(rho - gamma * GainVector(direction));
+  if (!next->allFinite()) {
+    summary->reason = StopReason::kFailure;
+    summary->message = fmt::format("the IFT step at iteration {} is not finite", iteration);
+    return false;
+  }
+  return true;
+}
+
+void IftTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                      TuneSummary* summary) {
+  const bool damped = options_.damping == Damping::kLevenbergMarquardt;
+  GainVector rho = rho0, last_step;
   std::optional<GainVector> last_gradient;
   bool step_converged = false;
-  Trace e1, e2, e3;
-  Eigen::MatrixXd reference;
+  Trace e1;
+  // Under damping: the accepted point, its J and gradient estimate, μ and the retries so far.
+  GainVector accepted;
+  double accepted_J = std::numeric_limits<double>::infinity(), mu = options_.lm_mu;
+  IftGradientEstimate accepted_est;
+  int backtracks = 0;
 
   for (int i = 0;; ++i) {
     summary->final_rho = rho;
+    if (!damped) problem.Recommend(rho);  // the iterate is what IFT hands over
     // Experiment 1: J(ρ_i) and y¹.
     if (!problem.Run(rho, &e1)) {
       summary->reason = StopReason::kBudget;
@@ -100,75 +186,57 @@ void IftTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOption
       summary->message = fmt::format("a callback stopped the run at iteration {}", i);
       return;
     }
-    if (!e1.status.ok()) {
+    // Damped: a trial that does not lower the measured J (or does not complete) is retried from
+    // the accepted point with 10× the damping; the gradient there is not re-estimated.
+    const bool rejected = damped && i > 0 && !(e1.status.ok() && info.J < accepted_J);
+    if (!e1.status.ok() && !rejected) {
       summary->reason = StopReason::kFailure;
       summary->message = fmt::format("experiment 1 at iteration {} did not complete: {}", i,
                                      e1.status.message);
       return;
     }
-    if (step_converged) {
+    if (step_converged && !rejected) {
       summary->reason = StopReason::kStepTolerance;
       summary->message = fmt::format("the step at iteration {} was below step_tolerance {}", i,
                                      options.step_tolerance);
       return;
     }
+    if (rejected && ++backtracks > options_.max_backtracks) {
+      summary->final_rho = accepted;
+      summary->reason = StopReason::kConverged;
+      summary->message = fmt::format(
+          "{} damped steps in a row (μ up to {:.3g}) did not lower the measured J = {:.6g}{}",
+          options_.max_backtracks, mu, accepted_J,
+          problem.noisy() ? "; under measurement noise this may be the noise, not an optimum" : "");
+      return;
+    }
     if (i >= options.max_iterations) {
+      if (rejected) summary->final_rho = accepted;
       summary->reason = StopReason::kIterations;
       summary->message = fmt::format("reached max_iterations = {}", options.max_iterations);
       return;
     }
-
-    // Experiment 2: r² = −s·y¹ (corrected) or +s·y¹ (paper); experiment 3 when noisy.
-    reference = sign * s * e1.y;
-    auto refused = [&] {
-      summary->reason = StopReason::kBudget;
-      summary->message = fmt::format("the budget of {} experiments is spent inside iteration {}",
-                                     problem.budget(), i + 1);
-    };
-    if (!problem.Run(rho, &e2, &reference)) return refused();
-    const Trace* y3 = &e1;
-    if (third) {
-      if (!problem.Run(rho, &e3)) return refused();
-      y3 = &e3;
-    }
-    for (const Trace* t : {static_cast<const Trace*>(&e2), y3}) {
-      if (!t->status.ok()) {
-        summary->reason = StopReason::kFailure;
-        summary->message = fmt::format(
-            "a gradient experiment at iteration {} did not complete ({}); a smaller "
-            "tuner.ift.injection_scale keeps experiment 2 closer to experiment 1",
-            i + 1, t->status.message);
-        return;
-      }
-    }
-    const IftGradientEstimate est = EstimateIftGradient(e1, e2, *y3, rho, problem.lambda(), s,
-                                                        options_.gradient);
-    Eigen::Vector2d direction;
-    if (options_.gauss_newton) {
-      const Eigen::Matrix2d R = est.R + options_.regularization * Eigen::Matrix2d::Identity();
-      const Eigen::LDLT<Eigen::Matrix2d> ldlt(R);
-      if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) {
-        summary->reason = StopReason::kFailure;
-        summary->message = fmt::format(
-            "the Gauss–Newton matrix R at iteration {} is singular; set tuner.ift.regularization "
-            "> 0",
-            i + 1);
-        return;
-      }
-      direction = ldlt.solve(est.gradient);
+    if (rejected) {
+      mu *= 10;
     } else {
-      direction = est.gradient;
+      if (damped) {
+        if (i > 0) mu = std::max(mu / 10, 1e-12);
+        accepted = rho;
+        accepted_J = info.J;
+        backtracks = 0;
+        problem.Recommend(accepted);
+      }
+      if (!EstimateAt(problem, rho, e1, i + 1, &accepted_est, summary)) return;
     }
-    const GainVector next = problem.box().Project(rho - StepSize(i + 1) * GainVector(direction));
-    if (!next.allFinite()) {
-      summary->reason = StopReason::kFailure;
-      summary->message = fmt::format("the IFT step at iteration {} is not finite", i + 1);
+    const GainVector& from = damped ? accepted : rho;
+    GainVector next;
+    if (!Step(problem, from, accepted_est, StepSize(i + 1), damped ? mu : 0.0, i + 1, &next, summary)) {
       return;
     }
     last_step = next - rho;
-    last_gradient = GainVector(est.gradient);
+    last_gradient = GainVector(accepted_est.gradient);
     step_converged = options.step_tolerance > 0 &&
-                     last_step.norm() <= options.step_tolerance * (rho.norm() + options.step_tolerance);
+                     (next - from).norm() <= options.step_tolerance * (from.norm() + options.step_tolerance);
     rho = next;
   }
 }

@@ -7,6 +7,7 @@
 #include <functional>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
@@ -76,6 +77,10 @@ struct Evaluator {
   double worst_finite_J = -std::numeric_limits<double>::infinity();
   Stop stop = Stop::kNone;
   std::string error;  // what() of an exception caught inside the objective
+  // Under noise ρ0 is measured before NLopt starts (its trace sets the tolerances); the first
+  // request for exactly that point is answered from it instead of a second experiment.
+  std::optional<std::vector<double>> cached_x;
+  double cached_value = 0.0;
 
   // ρ for an NLopt point; projected because exp(log ub) may round just above ub.
   GainVector ToRho(const double* x) const {
@@ -96,6 +101,10 @@ struct Evaluator {
   double Evaluate(const double* x) {
     // NLopt may still ask once after a force_stop; never run (or count) another experiment.
     if (stop != Stop::kNone) return Penalty();
+    if (cached_x && std::equal(cached_x->begin(), cached_x->end(), x)) {
+      cached_x.reset();
+      return cached_value;
+    }
     try {
       const GainVector rho = ToRho(x);
       if (!problem->Run(rho, &trace)) {
@@ -205,8 +214,27 @@ void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
   opt.set_upper_bounds(ub);
   opt.set_min_objective(Objective, &evaluator);
   opt.set_initial_step(step);
+  // Under measurement noise, changes of J below its noise say nothing: ftol_rel is raised to
+  // twice the measured J's relative noise at ρ0 (Problem::RelativeCostNoise; docs/tuners.md).
+  double ftol_rel = options_.ftol_rel, cost_noise = 0.0;
+  if (problem.noisy()) {
+    const double value = evaluator.Evaluate(x.data());
+    if (evaluator.stop != Evaluator::Stop::kNone) {
+      summary->reason = evaluator.stop == Evaluator::Stop::kBudget ? StopReason::kBudget
+                        : evaluator.stop == Evaluator::Stop::kCallback ? StopReason::kCallback
+                                                                        : StopReason::kFailure;
+      summary->message = fmt::format("stopped at the noise-level measurement of ρ0: {}",
+                                     evaluator.error.empty() ? ToString(summary->reason) : evaluator.error);
+      summary->final_rho = rho0;
+      return;
+    }
+    evaluator.cached_x = x;
+    evaluator.cached_value = value;
+    cost_noise = problem.RelativeCostNoise(evaluator.trace);
+    ftol_rel = std::max(ftol_rel, 2 * cost_noise);
+  }
   opt.set_xtol_rel(options_.xtol_rel);
-  opt.set_ftol_rel(options_.ftol_rel);
+  opt.set_ftol_rel(ftol_rel);
   opt.set_maxeval(options.budget);  // a second cap; the Problem's refusal is the first
 
   std::unique_lock<std::mutex> lock(StochasticMutex(), std::defer_lock);
@@ -265,8 +293,7 @@ void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
             break;
           case nlopt::FTOL_REACHED:
             reason = StopReason::kConverged;
-            message = fmt::format("NLopt: relative change of J below ftol_rel = {}",
-                                  options_.ftol_rel);
+            message = fmt::format("NLopt: relative change of J below ftol_rel = {:.3g}", ftol_rel);
             break;
           case nlopt::XTOL_REACHED:
             reason = StopReason::kStepTolerance;
@@ -293,6 +320,11 @@ void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
       break;
   }
 
+  if (problem.noisy() && (reason == StopReason::kConverged || reason == StopReason::kStepTolerance)) {
+    message += fmt::format("; under measurement noise (σ_J/J ≈ {:.2g} at ρ0) this stop compares "
+                           "noisy values, so it may be the noise's, not an optimum's",
+                           cost_noise);
+  }
   summary->reason = reason;
   summary->message = message;
   // The Problem's best, not NLopt's x: COBYLA (and a forced stop) return the last point.

@@ -76,6 +76,9 @@ class Run {
   int per_generation = 1;  // evaluations that complete it
   int in_generation = 0;   // evaluations so far in it
   bool test_convergence = false;
+  // CMA-ES and xNES recommend their distribution's mean; DE and PSO their best measured point
+  // (the Problem's default, so they never call Recommend).
+  bool recommend_mean = false;
 
   // Prepares the next block of evaluations (the population size may change at a restart).
   void Begin(int evaluations, bool convergence) {
@@ -165,7 +168,30 @@ class Run {
     return (xtol > 0 && dx <= xtol) || (ftol > 0 && f_max - f_min <= ftol * std::abs(f_min));
   }
 
+  // The mean after a generation: the weighted recombination of its best μ = ⌊λ/2⌋ samples with
+  // w_i ∝ ln(μ + ½) − ln i — exactly pagmo's CMA-ES update of its mean, and xNES's up to its
+  // utility shift — clamped to the box.
+  GainVector RecombinedMean() const {
+    std::vector<std::size_t> order(gen_x_.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return gen_f_[a] < gen_f_[b]; });
+    const std::size_t mu = std::max<std::size_t>(1, gen_x_.size() / 2);
+    GainVector mean = GainVector::Zero(lo.size());
+    double total = 0.0;
+    for (std::size_t i = 0; i < mu; ++i) {
+      const double w = std::log(static_cast<double>(mu) + 0.5) - std::log(static_cast<double>(i) + 1.0);
+      mean += w * gen_x_[order[i]];
+      total += w;
+    }
+    return (mean / total).cwiseMax(lo).cwiseMin(hi);
+  }
+
   void EndGeneration() {
+    if (recommend_mean) {
+      problem->Recommend(test_convergence && gen_x_.size() >= 2
+                             ? problem->box().FromSearch(RecombinedMean(), log)
+                             : rho0);
+    }
     const bool stop = Report();
     const bool converged = Converged();
     const int done = iteration++;
@@ -309,6 +335,7 @@ void PagmoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
   run.ftol = options_.ftol;
   const GainVector x0 = box.ToSearch(rho0, log).cwiseMax(run.lo).cwiseMin(run.hi);
   run.x0 = x0;
+  run.recommend_mean = DistributionBased(algorithm);
 
   Udp udp;
   udp.run = &run;

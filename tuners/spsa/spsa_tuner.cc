@@ -84,6 +84,7 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
   summary->final_rho = to_rho(theta);
 
   // Iteration 0: the initial point.
+  problem.Recommend(summary->final_rho);  // SPSA hands over its iterate
   {
     IterationInfo info;
     info.iteration = 0;
@@ -104,8 +105,12 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
     }
   }
 
+  // Noise (Spall's guideline, c about the noise level): the difference J+ − J− over 2c carries
+  // noise ≈ σ_J/(√2 c) and bias ∝ c², balanced at c ≈ (σ_J/J)^(1/3); c is raised to that once
+  // the first pair has measured the noise level (docs/tuners.md, "Noise").
+  double c = options_.c;
   for (int k = 0;; ++k) {
-    const double ck = options_.c / std::pow(k + 1.0, options_.gamma);
+    const double ck = c / std::pow(k + 1.0, options_.gamma);
     GainVector delta(n);
     for (int i = 0; i < n; ++i) delta[i] = (rng.NextU64() >> 63) != 0 ? 1.0 : -1.0;
     const GainVector plus = project(theta + ck * delta);
@@ -115,6 +120,7 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
     const double J_plus = for_gradient(problem.Cost(trace));
     if (!problem.Run(to_rho(minus), &trace)) return budget_spent(k + 1);
     const double J_minus = for_gradient(problem.Cost(trace));
+    if (k == 0 && problem.noisy()) c = std::max(c, std::cbrt(problem.RelativeCostNoise(trace)));
 
     GainVector g(n);  // ĝ in log coordinates
     for (int i = 0; i < n; ++i) {
@@ -139,6 +145,7 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
     theta = project(theta + step);
     const GainVector rho = to_rho(theta);
     summary->final_rho = rho;
+    problem.Recommend(rho);
 
     IterationInfo info;
     info.iteration = k + 1;
