@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "tuners/nlopt/nlopt_tuner.h"
+#include "tests/function_runner.h"
 #include "tuners/problem.h"
 #include "tuners/random_search/random_search_tuner.h"
 #include "tuners/spsa/spsa_tuner.h"
@@ -25,75 +26,23 @@
 namespace tunebench {
 namespace {
 
-constexpr double kLambda = 0.5;
-constexpr double kEffort = 0.1;               // f_effort, constant
-constexpr double kJStar = 0.05 + kLambda * kEffort;  // J at ρ*
-
-GainVector Rho(double kp, double kd) {
-  GainVector rho(2);
-  rho << kp, kd;
-  return rho;
-}
-const GainVector kRhoStar = Rho(30.0, 2.0);
-
-// J(ρ) − J* = ½ uᵀ Q u, u = log ρ − log ρ*, Q = R(30°) diag(1, 10) R(30°)ᵀ (condition 10).
-double ExcessCost(const GainVector& rho) {
-  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
-  const double u0 = std::log(rho[0] / kRhoStar[0]), u1 = std::log(rho[1] / kRhoStar[1]);
-  const double v0 = c * u0 + s * u1, v1 = -s * u0 + c * u1;
-  return 0.5 * (v0 * v0 + 10.0 * v1 * v1);
-}
-
-class QuadraticRunner final : public ExperimentRunner {
- public:
-  // `diverges(ρ)`: report a diverged run there; `throws(ρ)`: throw there (a broken runner).
-  std::function<bool(const GainVector&)> diverges = [](const GainVector&) { return false; };
-  std::function<bool(const GainVector&)> throws = [](const GainVector&) { return false; };
-
-  int num_samples() const override { return 1; }
-  int num_outputs() const override { return 1; }
-  double sample_time() const override { return 1.0; }
-  void Run(const ExperimentInput& input, Trace* trace) const override {
-    const GainVector& rho = input.gains;
-    if (throws(rho)) {
-      throw std::runtime_error(fmt::format("test runner exploded at kP = {}", rho[0]));
-    }
-    trace->Resize(1, 1, 1, 1);
-    trace->sample_time = 1.0;
-    trace->num_samples = 1;
-    trace->status = ExperimentStatus{};
-    trace->status.q = PositionVector::Zero(1);
-    trace->status.qdot = PositionVector::Zero(1);
-    trace->t.setZero();
-    trace->q.setZero();
-    trace->qdot.setZero();
-    trace->tau.setZero();
-    trace->mu1.setZero();
-    trace->mu2.setZero();
-    trace->ydot.setZero();
-    trace->r.setZero();
-    if (diverges(rho)) {
-      trace->num_recorded = 0;
-      trace->status.outcome = ExperimentOutcome::kDiverged;
-      trace->status.message = "test runner: diverged";
-      trace->y.setConstant(std::numeric_limits<double>::quiet_NaN());
-      trace->w.setConstant(std::numeric_limits<double>::quiet_NaN());
-      return;
-    }
-    trace->num_recorded = 1;
-    trace->y(0, 0) = std::sqrt(2.0 * (0.05 + ExcessCost(rho)));
-    trace->w(0, 0) = std::sqrt(2.0 * kEffort);
-  }
-};
+using testing::FunctionRunner;
+using testing::kEffort;
+using testing::kJStar;
+using testing::kLambda;
+using testing::kRho0;
+using testing::kRhoStar;
+using testing::LogError;
+using testing::Rho;
+const auto Quadratic = testing::LogQuadratic;
+const auto Rosenbrock = testing::LogRosenbrock;
+// J(ρ) − J* = LogQuadratic (tests/function_runner.h).
+std::shared_ptr<FunctionRunner> MakeQuadraticRunner() { return std::make_shared<FunctionRunner>(Quadratic); }
 
 Problem MakeProblem(std::shared_ptr<const ExperimentRunner> runner, int budget) {
   return Problem(std::move(runner), kLambda, GainBox::PaperDefault(), budget);
 }
 
-// ‖log ρ − log ρ*‖∞: how far in decades·ln10 the result is from the minimum.
-double LogError(const GainVector& rho) {
-  return (rho.array().log() - kRhoStar.array().log()).abs().maxCoeff();
-}
 
 const std::vector<std::string> kNloptAlgorithms = {"LN_BOBYQA",  "LN_COBYLA",   "LN_NELDERMEAD",
                                                    "LN_SBPLX",   "GN_DIRECT_L", "GN_CRS2_LM"};
@@ -115,7 +64,6 @@ std::vector<std::unique_ptr<Tuner>> AllTuners() {
   return tuners;
 }
 
-const GainVector kRho0 = Rho(5.0, 0.2);
 
 TuneSummary RunOn(Tuner& tuner, std::shared_ptr<const ExperimentRunner> runner, int budget,
                   std::uint64_t seed = 7, const GainVector& rho0 = kRho0,
@@ -148,7 +96,7 @@ TEST(BaselineTuners, NloptNamesAndOptionsAreChecked) {
 
 // Local NLopt algorithms to 1e-3 in log ρ, global ones to 0.05, within 300 experiments.
 TEST(BaselineTuners, NloptReachesTheMinimum) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   for (const std::string& algorithm : kNloptAlgorithms) {
     auto tuner = MakeNlopt(algorithm);
     const TuneSummary s = RunOn(*tuner, runner, 300);
@@ -166,7 +114,7 @@ TEST(BaselineTuners, NloptReachesTheMinimum) {
 }
 
 TEST(BaselineTuners, NloptInLinearGainCoordinates) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   for (const char* algorithm : {"LN_BOBYQA", "LN_SBPLX"}) {
     NloptTuner::Options o;
     o.algorithm = algorithm;
@@ -185,7 +133,7 @@ TEST(BaselineTuners, NloptInLinearGainCoordinates) {
 // 1000 experiments. The best *measured* point is one of θ_k ± c_k Δ, so it stays about c_k
 // (≈ 0.05 here) from the minimum even when θ_k is on it: best_rho is checked to 0.05 only.
 TEST(BaselineTuners, SpsaReachesTheMinimum) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   {
     SpsaTuner::Options spall;
     spall.first_step = 0.1;
@@ -219,7 +167,7 @@ TEST(BaselineTuners, SpsaReachesTheMinimum) {
 // measure_J: 1 experiment at ρ0 + 3 per iteration, every reported J finite, and the measured
 // iterates make best_rho as good as the iterate.
 TEST(BaselineTuners, SpsaMeasuringJReportsIt) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   SpsaTuner::Options o;
   o.measure_J = true;
   o.first_step = 0.5;
@@ -236,7 +184,7 @@ TEST(BaselineTuners, SpsaMeasuringJReportsIt) {
 
 // Random search, loosely: 300 log-uniform samples over a 6.9 × 9.2 log-box land within 0.3.
 TEST(BaselineTuners, RandomSearchGetsNearTheMinimum) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   RandomSearchTuner tuner;
   const TuneSummary s = RunOn(tuner, runner, 300);
   EXPECT_EQ(s.reason, StopReason::kBudget);
@@ -249,7 +197,7 @@ TEST(BaselineTuners, RandomSearchGetsNearTheMinimum) {
 
 // The Problem refuses the 6th experiment (tuner budget 1000), or the tuner's own budget is 5.
 TEST(BaselineTuners, StopCleanlyOnBudget) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   for (auto& tuner : AllTuners()) {
     const TuneSummary by_problem = RunOn(*tuner, runner, 1000, 7, kRho0, 5);
     EXPECT_EQ(by_problem.reason, StopReason::kBudget) << tuner->name() << ": " << by_problem.message;
@@ -262,7 +210,7 @@ TEST(BaselineTuners, StopCleanlyOnBudget) {
 }
 
 TEST(BaselineTuners, SameSeedSameSummary) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   for (auto& tuner : AllTuners()) {
     const TuneSummary a = RunOn(*tuner, runner, 60, 11);
     const TuneSummary b = RunOn(*tuner, runner, 60, 11);
@@ -291,7 +239,7 @@ TEST(BaselineTuners, SameSeedSameSummary) {
 
 // NLopt's RNG is process-global; the tuner's mutex keeps concurrent CRS runs reproducible.
 TEST(BaselineTuners, ConcurrentCrsRunsMatchSequentialOnes) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   auto tuner = MakeNlopt("GN_CRS2_LM");
   const TuneSummary reference_a = RunOn(*tuner, runner, 200, 21);
   const TuneSummary reference_b = RunOn(*tuner, runner, 200, 22);
@@ -316,7 +264,7 @@ TEST(BaselineTuners, CallbackStops) {
       return info.iteration >= at ? CallbackResult::kStop : CallbackResult::kContinue;
     }
   };
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   for (auto& tuner : AllTuners()) {
     StopAt stop(3);
     Problem problem = MakeProblem(runner, 1000);
@@ -331,7 +279,7 @@ TEST(BaselineTuners, CallbackStops) {
 
 // Diverged experiments for kP > 200: every tuner goes on; the local NLopt ones still converge.
 TEST(BaselineTuners, DivergedRegionIsPenalisedNotFatal) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   runner->diverges = [](const GainVector& rho) { return rho[0] > 200.0; };
   const GainVector rho0 = Rho(150.0, 1.0);
   for (auto& tuner : AllTuners()) {
@@ -350,7 +298,7 @@ TEST(BaselineTuners, DivergedRegionIsPenalisedNotFatal) {
 }
 
 TEST(BaselineTuners, DivergedEverywhereEndsWithAReason) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   runner->diverges = [](const GainVector&) { return true; };
   for (auto& tuner : AllTuners()) {
     const TuneSummary s = RunOn(*tuner, runner, 50);
@@ -364,7 +312,7 @@ TEST(BaselineTuners, DivergedEverywhereEndsWithAReason) {
 // A runner that throws for kP > 200: NLopt's failure carries the runner's own message, not
 // NLopt's generic "nlopt failure"; the others end as failures too, via Tune().
 TEST(BaselineTuners, ThrowingRunnerEndsWithItsMessage) {
-  auto runner = std::make_shared<QuadraticRunner>();
+  auto runner = MakeQuadraticRunner();
   runner->throws = [](const GainVector& rho) { return rho[0] > 200.0; };
   const GainVector rho0 = Rho(150.0, 1.0);
   for (auto& tuner : AllTuners()) {

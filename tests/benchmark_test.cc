@@ -142,6 +142,22 @@ class RepeatStart final : public Tuner {
   }
 };
 
+// Re-measures ρ0 but recommends the box's geometric centre from its third experiment on, a point
+// it never measures: the grading must follow the recommendation, not the measured best.
+class RecommendElsewhere final : public Tuner {
+ public:
+  std::string name() const override { return "recommend-elsewhere"; }
+
+ protected:
+  void DoTune(Problem& problem, const GainVector& rho0, const TuneOptions&, TuneSummary* s) override {
+    Trace t;
+    for (int i = 0; problem.Run(rho0, &t); ++i) {
+      if (i == 1) problem.Recommend((problem.box().lower.array() * problem.box().upper.array()).sqrt().matrix());
+    }
+    s->reason = StopReason::kBudget;
+  }
+};
+
 CompareOptions QuietOptions(const fs::path& dir, int threads) {
   CompareOptions o;
   o.out_dir = (dir / "out").string();
@@ -178,6 +194,39 @@ TEST(CompareTest, UnderNoiseLuckGainsNothingAndNoRecordBeatsTheNoiseFreeOptimum)
       EXPECT_EQ(r.Gap(run, run.recommended_clean.back()), 1.0);
     }
   }
+  fs::remove_all(dir);
+}
+
+TEST(CompareTest, RecommendationsAreGradedNoiseFreeWhereverTheyAre) {
+  static const bool registered = [] {
+    TunerRegistry::Global().Register("test-recommend-elsewhere", "recommends an unmeasured point (tests only)",
+                                     [](const Config&) { return std::make_unique<RecommendElsewhere>(); });
+    return true;
+  }();
+  ASSERT_TRUE(registered);
+  const fs::path dir = fs::temp_directory_path() / ("tunebench-rec-" + std::to_string(::getpid()));
+  Config config;
+  config.compare.tuners = {"test-recommend-elsewhere"};
+  config.compare.repetitions = 1;
+  config.compare.budget = 5;
+  config.compare.grid_points = 4;
+  CompareOptions o = QuietOptions(dir, 1);
+  o.problems = {"paper-noise-high"};
+  const CompareResult r = RunCompareStudy(config, o);
+  ASSERT_EQ(r.runs.size(), 1u);
+  const CompareRun& run = r.runs[0];
+  const StudySetup& setup = *r.instances[run.instance].setup;
+  const GainBox& box = setup.gains.box;
+  const GainVector centre = (box.lower.array() * box.upper.array()).sqrt().matrix();
+  ASSERT_EQ(run.recommended_clean.size(), 5u);
+  // Experiments 1 and 2 (before the recommendation): the best measured point, ρ0.
+  EXPECT_EQ(run.recommended_clean[0], run.J0);
+  EXPECT_EQ(run.recommended_clean[1], run.J0);
+  // From experiment 3 on: the recommended centre's noise-free J, though it was never measured.
+  for (std::size_t e = 2; e < 5; ++e) EXPECT_EQ(run.recommended_clean[e], setup.CleanJ(centre)) << e;
+  EXPECT_NE(setup.CleanJ(centre), run.J0);
+  for (double J : run.best_clean) EXPECT_EQ(J, run.J0);  // the record is of what was evaluated
+  EXPECT_EQ(run.recommended, centre);
   fs::remove_all(dir);
 }
 

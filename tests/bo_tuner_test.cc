@@ -28,6 +28,7 @@
 #include "lib/core/random.h"
 #include "tuners/bo/bo_tuner.h"
 #include "tuners/bo/gaussian_process.h"
+#include "tests/function_runner.h"
 #include "tuners/problem.h"
 
 namespace tunebench {
@@ -267,87 +268,16 @@ TEST(GaussianProcess, JitterRescuesACoincidentDesign) {
 // ---------------------------------------------------------------------------------------------
 // BoTuner on the counted Problem.
 
-constexpr double kLambda = 0.5;
-constexpr double kEffort = 0.1;
-constexpr double kJStar = 0.05 + kLambda * kEffort;
-
-GainVector Rho(double kp, double kd) {
-  GainVector rho(2);
-  rho << kp, kd;
-  return rho;
-}
-const GainVector kRhoStar = Rho(30.0, 2.0);
-const GainVector kRho0 = Rho(5.0, 0.2);
-
-double Quadratic(const GainVector& rho) {
-  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
-  const double u0 = std::log(rho[0] / kRhoStar[0]), u1 = std::log(rho[1] / kRhoStar[1]);
-  const double v0 = c * u0 + s * u1, v1 = -s * u0 + c * u1;
-  return 0.5 * (v0 * v0 + 10.0 * v1 * v1);
-}
-
-double Rosenbrock(const GainVector& rho) {
-  const double a = std::log(rho[0] / kRhoStar[0]) + 1.0;
-  const double b = std::log(rho[1] / kRhoStar[1]) + 1.0;
-  return (1.0 - a) * (1.0 - a) + 100.0 * (b - a * a) * (b - a * a);
-}
-
-class FunctionRunner final : public ExperimentRunner {
- public:
-  explicit FunctionRunner(std::function<double(const GainVector&)> excess, double noise = 0.0)
-      : excess_(std::move(excess)), noise_(noise) {}
-  std::function<bool(const GainVector&)> diverges = [](const GainVector&) { return false; };
-  std::function<bool(const GainVector&)> throws = [](const GainVector&) { return false; };
-
-  int num_samples() const override { return 1; }
-  int num_outputs() const override { return 1; }
-  double sample_time() const override { return 1.0; }
-  bool noisy() const override { return noise_ > 0; }
-  void Run(const ExperimentInput& input, Trace* trace) const override {
-    const GainVector& rho = input.gains;
-    if (throws(rho)) {
-      throw std::runtime_error(fmt::format("test runner exploded at kP = {}", rho[0]));
-    }
-    trace->Resize(1, 1, 1, 1);
-    trace->sample_time = 1.0;
-    trace->num_samples = 1;
-    trace->status = ExperimentStatus{};
-    trace->status.q = PositionVector::Zero(1);
-    trace->status.qdot = PositionVector::Zero(1);
-    trace->t.setZero();
-    trace->q.setZero();
-    trace->qdot.setZero();
-    trace->tau.setZero();
-    trace->mu1.setZero();
-    trace->mu2.setZero();
-    trace->ydot.setZero();
-    trace->r.setZero();
-    if (diverges(rho)) {
-      trace->num_recorded = 0;
-      trace->status.outcome = ExperimentOutcome::kDiverged;
-      trace->status.message = "test runner: diverged";
-      trace->y.setConstant(std::numeric_limits<double>::quiet_NaN());
-      trace->w.setConstant(std::numeric_limits<double>::quiet_NaN());
-      return;
-    }
-    double factor = 1.0;
-    if (noise_ > 0) {
-      Random rng(StreamSeed(1, input.experiment_index));
-      factor = std::max(0.0, 1.0 + noise_ * rng.Gaussian());
-    }
-    trace->num_recorded = 1;
-    trace->y(0, 0) = std::sqrt(2.0 * (0.05 + excess_(rho)) * factor);
-    trace->w(0, 0) = std::sqrt(2.0 * kEffort);
-  }
-
- private:
-  std::function<double(const GainVector&)> excess_;
-  double noise_;
-};
-
-double LogError(const GainVector& rho) {
-  return (rho.array().log() - kRhoStar.array().log()).abs().maxCoeff();
-}
+using testing::FunctionRunner;
+using testing::kEffort;
+using testing::kJStar;
+using testing::kLambda;
+using testing::kRho0;
+using testing::kRhoStar;
+using testing::LogError;
+using testing::Rho;
+const auto Quadratic = testing::LogQuadratic;
+const auto Rosenbrock = testing::LogRosenbrock;
 
 // Counts experiments; remembers the first within `tolerance` of ρ* (in log ρ) and the first
 // whose normalised gap (J − J*)/(J0 − J*) is at most `gap` (J0: the first experiment's, ρ0's).

@@ -220,7 +220,7 @@ void IftTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOption
       mu *= 10;
     } else {
       if (damped) {
-        if (i > 0) mu = std::max(mu / 10, 1e-12);
+        if (i > 0) mu = std::max(mu / 10, options_.lm_mu);  // μ0 is also the floor
         accepted = rho;
         accepted_J = info.J;
         backtracks = 0;

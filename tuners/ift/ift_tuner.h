@@ -9,7 +9,8 @@
 // With damping = levenberg_marquardt (registered as "ift-lm") the direction is
 // (R + μ diag R)⁻¹ est ∇J and each new point is accepted only when its measured J is below the
 // accepted point's; otherwise the step is retried from the accepted point with μ × 10 (one
-// experiment per trial, the gradient is not re-estimated), and μ ÷ 10 after an acceptance — the
+// experiment per trial, the gradient is not re-estimated), and μ ÷ 10 (not below μ0) after an
+// acceptance — the
 // safeguarded Gauss–Newton of the IFT literature (Hjalmarsson, Gevers, Gunnarsson and Lequin,
 // IEEE Control Systems 18(4), 1998, §"Design choices": step size reduced until J decreases).
 // The recommendation (Problem::Recommend) is the iterate, or the accepted point under damping.
@@ -41,7 +42,7 @@ class IftTuner final : public Tuner {
     IftGradientVariant gradient = IftGradientVariant::kCorrected;
     ThirdExperiment third_experiment = ThirdExperiment::kAuto;
     Damping damping = Damping::kNone;
-    double lm_mu = 1e-2;            // μ0 > 0 of the damping (relative to diag R)
+    double lm_mu = 1e-2;            // μ0 > 0 of the damping (relative to diag R), also its floor
     int max_backtracks = 6;         // damped retries without a decrease before stopping, >= 1
     bool IsValid(std::string* error) const;
 
