@@ -1,6 +1,6 @@
 // Tests of CeresTuner (docs/tuners.md): Levenberg–Marquardt and Dogleg on a known smooth least-squares
 // problem standing in for experiments, experiment counting (1 + 2 / 1 + 4 per Jacobian),
-// budget, diverging runs, probes at the box edge, determinism; and (disabled, run by hand) the
+// budget, diverging runs, probes at the box edge, determinism; and the
 // gradient check on the paper's scenario that chose the default relative_step.
 #include <algorithm>
 #include <atomic>

@@ -411,5 +411,24 @@ for f in experiments.csv iterations.csv runs.csv; do
   check "after resume, merged $f identical to the undamaged sweep" cmp -s "$WORK/swd/$f" "$WORK/sw1/$f"
 done
 
+# Every command checks its output before any work: exit 2 naming the path, nothing run.
+unwritable() {  # unwritable NAME EXPECTED_SUBSTRING COMMAND...
+  local name=$1 want=$2
+  shift 2
+  local start=$SECONDS
+  "$BIN" "$@" > /dev/null 2> "$WORK/err.txt"
+  local rc=$?
+  check "$name: exit 2" test $rc -eq 2
+  check "$name: names the path" grep -q -- "$want" "$WORK/err.txt"
+  check "$name: before any work" test $((SECONDS - start)) -le 2
+}
+mkdir -p "$WORK/folder.csv" "$WORK/folder.manifest.json"
+unwritable "compare into a device" "/dev/null" compare --budget 3 --out /dev/null/x
+unwritable "landscape into a device" "/dev/null" landscape --out /dev/null
+unwritable "reproduce into a device" "/dev/null" reproduce --out /dev/null/x
+unwritable "compare-controllers into a device" "/dev/null" compare-controllers --out /dev/null/x
+unwritable "simulate over a device" "/dev/null" simulate --out /dev/null
+unwritable "simulate over a folder" "folder.csv" simulate --out "$WORK/folder.csv"
+
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

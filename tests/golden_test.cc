@@ -6,8 +6,9 @@
 // the numbers (a faster inner loop, a reordered sum) is a bug, not a reason to re-pin.
 //
 // Each pinned value is also checked against a computation that does not share its code:
-//   - Sy, Sw (CostParts) against a separate long-double summation over the recorded trace, and
-//     against an independent closed loop written from SPEC §1–§5 (IndependentLoop below);
+//   - Sy, Sw (CostParts) through both the config builder and the lib's PaperScenario(), against
+//     a separate long-double summation over the recorded trace, against an independent closed
+//     loop written from SPEC §1–§5 (IndependentLoop below) and against dopri5 at 1e-12;
 //   - λ against its defining equation with the pinned Sy, Sw;
 //   - the first IFT step against the filters and sums of docs/ift.md re-implemented here;
 //   - the h = 2 scenario's J against the independent loop;
@@ -35,7 +36,9 @@
 #include "experiments/studies/compare_controllers.h"
 #include "experiments/studies/verdict.h"
 #include "experiments/suite/truth.h"
+#include "lib/control/robust_controller.h"
 #include "lib/sim/cost.h"
+#include "lib/sim/scenario.h"
 #include "tests/golden/golden.h"
 #include "tuners/ift/ift_gradient.h"
 #include "tuners/ift/ift_tuner.h"
@@ -51,7 +54,6 @@ using ::testing::Not;
 const fs::path kSourceDir = golden::SourceDir();
 const json& Golden() { return golden::Values(); }
 using golden::ExpectRel;
-using golden::Full;
 using golden::RelTol;
 
 // A cross-check by an independent computation: prints the measured relative difference (the
@@ -60,6 +62,13 @@ void CrossCheck(double computed, double reference, double tol, const std::string
   std::cout << "cross-check " << what << ": relative difference "
             << std::abs(computed - reference) / std::abs(reference) << "\n";
   ExpectRel(computed, reference, tol, what);
+}
+
+// A pinned value: computed against its golden value to rel_tol, the difference printed.
+void Pin(double computed, double golden, const std::string& what) {
+  std::cout << "pin " << what << ": relative difference "
+            << std::abs(computed - golden) / std::abs(golden) << "\n";
+  ExpectRel(computed, golden, RelTol(), what);
 }
 
 GainVector Vec(const json& a) {
@@ -194,11 +203,12 @@ IndependentResult IndependentLoop(const Task& task, int h, const Eigen::Vector2d
   return out;
 }
 
-// Agreement of the independent loop with lib/ (the same algorithm, different code and order of
-// operations). Measured: ≤ 2e-12 relative in Sy, Sw (canonical and h = 2) and ≤ 1e-10 relative in
-// the trace row; the bound is ~10× that, far below any modelling difference (a wrong sign or
-// mass moves them by > 1e-3).
-constexpr double kIndependentRel = 2e-11;
+// Agreement of the independent loop with the golden values (the same algorithm, different code
+// and order of operations). Measured: ≤ 1.5e-13 relative in Sy, Sw (canonical: 1.5e-13 at ρ0;
+// h = 2: 1.5e-14) and ≤ 1.9e-13 in the trace row (ẏ). Bound 1e-12: a rewrite of the inner loop
+// that keeps the numbers (~1e-13) passes, one that moves them by more than 1e-12 does not, and
+// any modelling difference (a sign, a mass, a stage time) is many orders above it.
+constexpr double kIndependentRel = 1e-12;
 
 // ---------------------------------------------------------------------------------------------
 // 1. The canonical scenario: Sy and Sw at four gain points.
@@ -209,17 +219,24 @@ TEST(GoldenTest, CanonicalTrackingAndEffortSums) {
   ASSERT_EQ(points.size(), 4u);
   const int N = setup.experiment->num_samples();
   const double T = setup.simulation.sample_time;
+  const Scenario paper = PaperScenario();
+  const Experiment paper_experiment(paper, std::make_shared<RobustController>(paper.system),
+                                    SimulationOptions{});
   for (const json& p : points) {
     const GainVector rho = Vec(p.at("gains"));
-    const std::string at = "ρ = [" + Full(rho[0]) + ", " + Full(rho[1]) + "]";
+    const std::string at = "ρ = " + p.at("gains").dump();
     const Trace trace = setup.RunClean(rho);
     ASSERT_TRUE(trace.status.ok()) << at << ": " << trace.status.message;
     const CostParts parts = ComputeCostParts(trace);
-    ExpectRel(parts.tracking, p.at("Sy").get<double>(), RelTol(), "Sy at " + at);
-    ExpectRel(parts.effort, p.at("Sw").get<double>(), RelTol(), "Sw at " + at);
+    Pin(parts.tracking, p.at("Sy").get<double>(), "Sy at " + at);
+    Pin(parts.effort, p.at("Sw").get<double>(), "Sw at " + at);
     // A separate summation over the recorded trace (rounding only: 1e-14).
     CrossCheck(SeparateSum(trace.y, trace.num_recorded), parts.tracking, 1e-14, "separate Σy² at " + at);
     CrossCheck(SeparateSum(trace.w, trace.num_recorded), parts.effort, 1e-14, "separate Σw² at " + at);
+    // The lib's own PaperScenario() (not built from the config) gives the same experiment.
+    const CostParts direct_parts = ComputeCostParts(paper_experiment.Run(ExperimentInput{.gains = rho}));
+    Pin(direct_parts.tracking, p.at("Sy").get<double>(), "PaperScenario() Sy at " + at);
+    Pin(direct_parts.effort, p.at("Sw").get<double>(), "PaperScenario() Sw at " + at);
     // The independent loop of SPEC §1–§5.
     const IndependentResult ind = IndependentLoop(PaperTask, 1, setup.scenario.q0, rho, N, T, -1);
     CrossCheck(ind.Sy, p.at("Sy").get<double>(), kIndependentRel, "independent Sy at " + at);
@@ -228,9 +245,9 @@ TEST(GoldenTest, CanonicalTrackingAndEffortSums) {
 }
 
 // The pinned RK4 values against the digital loop integrated by dopri5 at 1e-12: how far the
-// default integrator is from the exact ZOH loop. Measured at ρ0: Sy 2.4e-12, Sw 1.7e-11
-// relative; bounded by 1e-10 so that a coarser default integrator (or a broken stage time)
-// fails here while the golden values themselves stay RK4's.
+// default integrator (one RK4 step per 1 ms sample) is from the exact ZOH loop. Measured at ρ0:
+// 5.8e-11 relative in both Sy and Sw; bound 1e-10, so that a coarser default integrator (or a
+// wrong stage time) fails here while the golden values themselves stay RK4's.
 TEST(GoldenTest, CanonicalSumsAgainstATighterIntegrator) {
   Config tight;
   tight.simulation.integrator = "dopri5";
@@ -255,15 +272,15 @@ TEST(GoldenTest, CanonicalTraceRow) {
       {"dtheta1", trace.qdot(k, 0)}, {"dtheta2", trace.qdot(k, 1)}, {"tau1", trace.tau(k, 0)},
       {"tau2", trace.tau(k, 1)},  {"y", trace.y(k, 0)},         {"dy", trace.ydot(k, 0)},
       {"w", trace.w(k, 0)}};
-  for (const auto& [name, value] : got) ExpectRel(value, v.at(name).get<double>(), RelTol(), name);
-  // The independent loop's row k.
+  for (const auto& [name, value] : got) Pin(value, v.at(name).get<double>(), name);
+  // The independent loop's row k (measured ≤ 1.9e-13 relative).
   const IndependentResult ind = IndependentLoop(PaperTask, 1, Canonical().scenario.q0, rho,
                                                 trace.num_samples, trace.sample_time, k);
   const std::vector<std::string> names = {"theta1", "theta2", "dtheta1", "dtheta2", "tau1",
                                           "tau2",   "y",      "dy",      "w"};
   ASSERT_EQ(ind.row.size(), names.size());
   for (std::size_t i = 0; i < names.size(); ++i) {
-    CrossCheck(ind.row[i], v.at(names[i]).get<double>(), 1e-9, "independent " + names[i]);
+    CrossCheck(ind.row[i], v.at(names[i]).get<double>(), kIndependentRel, "independent " + names[i]);
   }
 }
 
@@ -274,7 +291,7 @@ TEST(GoldenTest, CalibratedLambda) {
   const json& g = Golden().at("canonical").at("lambda");
   const LambdaChoice& lambda = Canonical().lambda;
   ASSERT_TRUE(lambda.calibrated);
-  ExpectRel(lambda.value, g.at("value").get<double>(), RelTol(), "λ");
+  Pin(lambda.value, g.at("value").get<double>(), "λ");
   // Its defining equation, with the golden parts at the calibration gains (point 0 = ρ0).
   const json& p0 = Golden().at("canonical").at("points").at(0);
   ASSERT_EQ(Vec(p0.at("gains")), Vec(json(Config{}.cost.calibration_gains)));
@@ -322,8 +339,8 @@ TEST(GoldenTest, FirstIftStepFromRho0) {
     const GainVector grad = *sum.trace[1].gradient, rho1 = sum.trace[1].rho;
     const json& gv = g.at(variant);
     for (int j = 0; j < 2; ++j) {
-      ExpectRel(grad[j], gv.at("gradient")[j].get<double>(), RelTol(), variant + " ∇J[" + std::to_string(j) + "]");
-      ExpectRel(rho1[j], gv.at("rho1")[j].get<double>(), RelTol(), variant + " ρ1[" + std::to_string(j) + "]");
+      Pin(grad[j], gv.at("gradient")[j].get<double>(), variant + " ∇J[" + std::to_string(j) + "]");
+      Pin(rho1[j], gv.at("rho1")[j].get<double>(), variant + " ρ1[" + std::to_string(j) + "]");
     }
 
     // Independently: the two experiments, the filters and sums of docs/ift.md, and the step
@@ -375,7 +392,7 @@ TEST(GoldenTest, SwingingLinkJ) {
   const json& g = Golden().at("swinging_link");
   const StudySetup setup = BuildSetup(SwingingConfig());
   ASSERT_EQ(setup.scenario.constraint->num_constraints(), 2);
-  ExpectRel(setup.lambda.value, g.at("lambda").at("value").get<double>(), RelTol(), "h = 2 λ");
+  Pin(setup.lambda.value, g.at("lambda").at("value").get<double>(), "h = 2 λ");
   ASSERT_EQ(g.at("points").size(), 2u);
   for (const json& p : g.at("points")) {
     const GainVector rho = Vec(p.at("gains"));
@@ -383,9 +400,9 @@ TEST(GoldenTest, SwingingLinkJ) {
     ASSERT_TRUE(trace.status.ok()) << trace.status.message;
     const CostParts parts = ComputeCostParts(trace);
     const std::string at = "h = 2 at " + p.at("gains").dump();
-    ExpectRel(parts.Total(setup.lambda.value), p.at("J").get<double>(), RelTol(), "J " + at);
-    ExpectRel(parts.tracking, p.at("Sy").get<double>(), RelTol(), "Sy " + at);
-    ExpectRel(parts.effort, p.at("Sw").get<double>(), RelTol(), "Sw " + at);
+    Pin(parts.Total(setup.lambda.value), p.at("J").get<double>(), "J " + at);
+    Pin(parts.tracking, p.at("Sy").get<double>(), "Sy " + at);
+    Pin(parts.effort, p.at("Sw").get<double>(), "Sw " + at);
     const auto& sc = setup.config.scenario;
     const IndependentResult ind =
         IndependentLoop(SwingingTask(sc.swinging_link.amplitude, sc.swinging_link.frequency), 2,
@@ -405,7 +422,7 @@ TEST(GoldenTest, GroundTruthOfThePaperProblem) {
   const json& g = Golden().at("ground_truth");
   const StudySetup& setup = Canonical();
   const GroundTruth truth = ComputeGroundTruth(setup, 2);
-  ExpectRel(truth.J_star, g.at("J_star").get<double>(), RelTol(), "J*");
+  Pin(truth.J_star, g.at("J_star").get<double>(), "J*");
   // ρ* is where the compass search stopped (step 1e-6 in log ρ); a change of J in the last bits
   // can move it by a step, so it is pinned to the resolution of the search, not to 1e-9.
   const double rho_tol = g.at("rho_star_rel_tol").get<double>();

@@ -26,7 +26,7 @@ failures = 0
 def near(name, got, want, rel=REL):
     global failures
     ok = got is not None and abs(got - want) <= rel * abs(want)
-    print(f"{'ok' if ok else 'MISMATCH'}: {name}: got {got!r}, golden {want!r} (rel_tol {rel})")
+    print(f"{'ok' if ok else 'MISMATCH'}: {name}: got {got!r}, expected {want!r} (rel_tol {rel})")
     if not ok:
         failures += 1
 

@@ -34,7 +34,7 @@ class CeresTuner final : public Tuner {
     // Difference step as a fraction of ρ: probe ρ_j (1 ± relative_step) (linear coordinates) or
     // log ρ_j ± relative_step (log_gains), in (0, 0.5]. Chosen by a gradient check on the
     // paper's scenario (PaperScenario(), RobustController, default SimulationOptions — noise
-    // off, RK4 — λ = 0.4489; test CeresGradientCheck, disabled, run by hand): error of the
+    // off, RK4 — λ = 0.4489; test CeresGradientCheck.ForwardStepOnThePaperScenario, run in the suite): error of the
     // forward-difference ∇J = Jᵀe against central differences at h = 1e-5 (which agree with
     // central 1e-4 and 1e-6 to ≤ 5e-6 per component). ‖·‖-relative error (worst component):
     //
