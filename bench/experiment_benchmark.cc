@@ -447,7 +447,7 @@ inline void HandOptimisedAcceleration(double m1, double m2, double c1, double s1
   const double hh = m2 * kL1 * kL2 * s2;
   const double gravity2 = m2 * kL2 * kG * c12;
   const double Q1 = hh * w2 * w2 + 2.0 * hh * w1 * w2 - gravity2 - (m1 + m2) * kL1 * kG * c1 + tau;
-  const double Q2 = -hh * w1 * w1 - gravity2 + tau;
+  const double Q2 = (-hh * w1 * w1 - gravity2) + tau;
   const double s = 1.0 / (M11 * m22 - M12 * M12);
   *a1 = (m22 * Q1 - M12 * Q2) * s;
   *a2 = (M11 * Q2 - M12 * Q1) * s;
@@ -456,13 +456,14 @@ inline void HandOptimisedAcceleration(double m1, double m2, double c1, double s1
 void HandOptimisedExperiment(const MassTable& masses, int N, double T, double kp, double kd,
                              double* y_out, double* w_out) {
   double th1 = 0.15, th2 = -0.2, w1 = 0.0, w2 = 0.0;
-  const double h2 = 0.5 * T, h6 = T / 6.0, h3 = T / 3.0;
+  const double h2 = 0.5 * T, h6 = (1.0 / 6.0) * T, h3 = (1.0 / 3.0) * T;
   for (int k = 0; k < N; ++k) {
     double s1, c1, s2, c2;
     TwoLinkManipulator::SinCos(th1, &s1, &c1);
     TwoLinkManipulator::SinCos(th2, &s2, &c2);
     const double y = th1 + th2, ydot = w1 + w2;
-    // Udwadia–Kalaba on the nominal model (m1 = 1, m2 = 0.5), A = [1 1]: K = 1/(A M̄⁻¹ Aᵀ).
+    // Udwadia–Kalaba on the nominal model (m1 = 1, m2 = 0.5), A = [1 1]:
+    // K = Aᵀ/g with g = A M̄⁻¹ Aᵀ, μ1 = −K A M̄⁻¹ Q̄, τ = μ1 + K w.
     const double c12 = c1 * c2 - s1 * s2;
     const double m22 = kL2 * kL2 * 0.5;
     const double M11 = m22 + 2.0 * kL1 * kL2 * 0.5 * c2 + kL1 * kL1 * 1.5;
@@ -471,40 +472,35 @@ void HandOptimisedExperiment(const MassTable& masses, int N, double T, double kp
     const double gravity2 = 0.5 * kL2 * kG * c12;
     const double Q1 = hh * w2 * w2 + 2.0 * hh * w1 * w2 - gravity2 - 1.5 * kL1 * kG * c1;
     const double Q2 = -hh * w1 * w1 - gravity2;
-    const double X1 = m22 - M12, X2 = M11 - M12;  // det · M̄⁻¹ Aᵀ
-    const double K = (M11 * m22 - M12 * M12) / (X1 + X2);
-    const double w = -kp * y - kd * ydot;
-    const double tau = K * (w - (X1 * Q1 + X2 * Q2) / (M11 * m22 - M12 * M12));
+    const double inv_det = 1.0 / (M11 * m22 - M12 * M12);
+    const double X1 = m22 * inv_det - M12 * inv_det, X2 = M11 * inv_det - M12 * inv_det;  // M̄⁻¹ Aᵀ
+    const double K = 1.0 / (X1 + X2);
+    const double w = kp * (0.0 - y) + kd * (0.0 - ydot);
+    const double tau = K * (0.0 - (X1 * Q1 + X2 * Q2)) + K * w;
     y_out[k] = y;
     w_out[k] = w;
 
     double a1, a2, b1, b2, d1, d2, e1, e2;
     HandOptimisedAcceleration(masses.m1[k], masses.m2[k], c1, s1, c2, s2, w1, w2, tau, &a1, &a2);
-    double t1 = th1 + h2 * w1, t2 = th2 + h2 * w2, v1 = w1 + h2 * a1, v2 = w2 + h2 * a2;
-    TwoLinkManipulator::SinCos(t1, &s1, &c1);
-    TwoLinkManipulator::SinCos(t2, &s2, &c2);
+    const double v1 = w1 + h2 * a1, v2 = w2 + h2 * a2;  // stage 2
+    TwoLinkManipulator::SinCos(th1 + h2 * w1, &s1, &c1);
+    TwoLinkManipulator::SinCos(th2 + h2 * w2, &s2, &c2);
     HandOptimisedAcceleration(masses.m1_half[k], masses.m2_half[k], c1, s1, c2, s2, v1, v2, tau,
                               &b1, &b2);
-    const double k2q1 = v1, k2q2 = v2;
-    t1 = th1 + h2 * k2q1;
-    t2 = th2 + h2 * k2q2;
-    const double u1 = w1 + h2 * b1, u2 = w2 + h2 * b2;
-    TwoLinkManipulator::SinCos(t1, &s1, &c1);
-    TwoLinkManipulator::SinCos(t2, &s2, &c2);
+    const double u1 = w1 + h2 * b1, u2 = w2 + h2 * b2;  // stage 3
+    TwoLinkManipulator::SinCos(th1 + h2 * v1, &s1, &c1);
+    TwoLinkManipulator::SinCos(th2 + h2 * v2, &s2, &c2);
     HandOptimisedAcceleration(masses.m1_half[k], masses.m2_half[k], c1, s1, c2, s2, u1, u2, tau,
                               &d1, &d2);
-    const double k3q1 = u1, k3q2 = u2;
-    t1 = th1 + T * k3q1;
-    t2 = th2 + T * k3q2;
-    const double z1 = w1 + T * d1, z2 = w2 + T * d2;
-    TwoLinkManipulator::SinCos(t1, &s1, &c1);
-    TwoLinkManipulator::SinCos(t2, &s2, &c2);
+    const double z1 = w1 + T * d1, z2 = w2 + T * d2;  // stage 4, at t_{k+1}'s masses
+    TwoLinkManipulator::SinCos(th1 + T * u1, &s1, &c1);
+    TwoLinkManipulator::SinCos(th2 + T * u2, &s2, &c2);
     HandOptimisedAcceleration(masses.m1[k + 1], masses.m2[k + 1], c1, s1, c2, s2, z1, z2, tau,
                               &e1, &e2);
-    th1 += h6 * w1 + h3 * k2q1 + h3 * k3q1 + h6 * z1;
-    th2 += h6 * w2 + h3 * k2q2 + h3 * k3q2 + h6 * z2;
-    w1 += h6 * a1 + h3 * b1 + h3 * d1 + h6 * e1;
-    w2 += h6 * a2 + h3 * b2 + h3 * d2 + h6 * e2;
+    th1 = th1 + h6 * w1 + h3 * v1 + h3 * u1 + h6 * z1;
+    th2 = th2 + h6 * w2 + h3 * v2 + h3 * u2 + h6 * z2;
+    w1 = w1 + h6 * a1 + h3 * b1 + h3 * d1 + h6 * e1;
+    w2 = w2 + h6 * a2 + h3 * b2 + h3 * d2 + h6 * e2;
   }
 }
 

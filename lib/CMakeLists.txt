@@ -21,7 +21,8 @@ target_link_libraries(tunebench_lib PUBLIC Eigen3::Eigen Boost::headers fmt::fmt
 # The experiment loop moves 2-to-4-element vectors between virtual calls (M, Q, q̈, the RK4
 # stages). GCC's SLP vectoriser turns the consumers of those into 16-byte loads of values the
 # callee has just stored as two 8-byte scalars, and each such load stalls on store forwarding:
-# turning it off for this one file makes the canonical experiment ~13% faster (bench/). It does
-# not change results: SLP never reorders a floating-point operation, only packs independent ones.
-set_source_files_properties(sim/experiment.cc PROPERTIES
+# turning it off for these files makes the general loop ~13% faster (bench/; the manipulator's
+# Dynamics reads q as one such packet). It does not change results: SLP never reorders a
+# floating-point operation, only packs independent ones.
+set_source_files_properties(sim/experiment.cc model/two_link_manipulator.cc PROPERTIES
                             COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-fno-tree-slp-vectorize>")

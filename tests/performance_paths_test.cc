@@ -10,24 +10,41 @@
 //     existed (pinned below from `tunebench simulate --json` of that build) to ≤ 1e-13
 //     relative (they are in fact the same bits);
 //   - glibc's sincos gives the bits of std::sin and std::cos;
-//   - batches give the bits of one experiment at a time, on 1 and 2 threads.
+//   - batches (lib/sim/batch.h, tuners/batch.h, Problem::RunBatch, the landscape) give the bits
+//     of one experiment at a time on 1 and 2 threads, and Problem::RunBatch counts and notifies
+//     as Run does;
+//   - the landscape cache gives back exactly what was computed and names a file it cannot use.
 #include <cmath>
+#include <iostream>
+#include <iterator>
 #include <memory>
 #include <random>
+#include <sstream>
+#include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
+#include "experiments/studies/landscape.h"
+#include "experiments/suite/truth.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/two_link_manipulator.h"
 #include "lib/sim/batch.h"
 #include "lib/sim/cost.h"
 #include "lib/sim/experiment.h"
 #include "tests/test_util.h"
+#include "tuners/batch.h"
 #include "tuners/problem.h"
 
 namespace tunebench {
@@ -129,9 +146,19 @@ TEST(PerformancePathsTest, TheDefaultPathGivesThePinnedValuesOfTheCodeBeforeIt) 
       ASSERT_TRUE(trace.status.ok()) << trace.status.message;
       EXPECT_LE(Relative(parts.tracking, c.tracking), 1e-13) << parts.tracking;
       EXPECT_LE(Relative(parts.effort, c.effort), 1e-13) << parts.effort;
-      // Stronger than the issue asks: the very bits.
-      EXPECT_EQ(parts.tracking, c.tracking);
-      EXPECT_EQ(parts.effort, c.effort);
+      const double J = parts.Total(setup.lambda.value);
+      EXPECT_LE(Relative(J, CostParts{c.tracking, c.effort}.Total(setup.lambda.value)), 1e-13);
+      // One constraint (the paper's task, ARC's): stronger than the issue asks, the very bits.
+      // Two constraints: G⁻¹ now comes from the closed-form 2 × 2 eigenproblem
+      // (udwadia_kalaba.cc), which changes the last bits.
+      if (setup.scenario.constraint->num_constraints() == 1) {
+        EXPECT_EQ(parts.tracking, c.tracking);
+        EXPECT_EQ(parts.effort, c.effort);
+      }
+      RecordProperty(c.name + "_J_relative_difference",
+                     fmt::format("{:.3g}", Relative(J, CostParts{c.tracking, c.effort}.Total(setup.lambda.value))));
+      std::cout << c.name << ": J relative difference to the pinned value "
+                << Relative(J, CostParts{c.tracking, c.effort}.Total(setup.lambda.value)) << "\n";
     }
   }
 }
@@ -157,20 +184,61 @@ TEST(PerformancePathsTest, TheFusedLoopIsBitIdenticalToTheGeneralLoop) {
   }
 }
 
-TEST(PerformancePathsTest, AModelErrorEndsBothLoopsAlikeWithTheSameMessage) {
-  const Scenario s = PaperScenario();
-  UdwadiaKalaba::Options strict;
-  strict.rank_tolerance = 0.9999;  // A M̄^(-1/2) "loses rank" at once
-  const auto controller = std::make_shared<RobustController>(s.system, strict);
-  SimulationOptions options;
-  const Experiment fused(s, controller, options);
-  options.fused_loop = false;
-  const Experiment general(s, controller, options);
-  const Trace a = fused.Run(testing::Input(testing::Gains(40, 0.1)));
-  const Trace b = general.Run(testing::Input(testing::Gains(40, 0.1)));
-  EXPECT_EQ(a.status.outcome, ExperimentOutcome::kModelError);
-  EXPECT_THAT(a.status.message, ::testing::HasSubstr("lost rank"));
-  EXPECT_TRUE(BitIdentical(a, b)) << a.status.message << " | " << b.status.message;
+// θ1 + θ2 = 0 whose Jacobian vanishes from t0 on: a rank loss mid-run (a task of no written-out
+// law, so the fused loop runs it through the controller's Compute).
+class VanishingConstraint final : public Constraint {
+ public:
+  std::string name() const override { return "vanishing"; }
+  int num_constraints() const override { return 1; }
+  int num_positions() const override { return 2; }
+  void Evaluate(double t, const PositionVector& q, const PositionVector&,
+                ConstraintValues* out) const override {
+    const double on = t < 0.2505 ? 1.0 : 0.0;
+    out->f.resize(1);
+    out->f[0] = on * (q[0] + q[1]);
+    out->A.resize(1, 2);
+    out->A << on, on;
+    out->c = ConstraintVector::Zero(1);
+    out->b = ConstraintVector::Zero(1);
+  }
+};
+
+TEST(PerformancePathsTest, FailuresEndBothLoopsAtTheSameSampleWithTheSameMessage) {
+  struct Failing {
+    Scenario scenario;
+    SimulationOptions options;
+    GainVector gains;
+    ExperimentOutcome outcome;
+  };
+  Scenario vanishing = PaperScenario();
+  vanishing.constraint = std::make_shared<VanishingConstraint>();
+  SimulationOptions coarse;
+  coarse.sample_time = 1e-2;
+  SimulationOptions tight;
+  tight.velocity_bound = 0.5;
+  const std::vector<Failing> cases = {
+      {vanishing, SimulationOptions{}, testing::Gains(40, 0.1), ExperimentOutcome::kModelError},
+      {PaperScenario(), coarse, testing::Gains(1e9, 0.1), ExperimentOutcome::kDiverged},
+      {PaperScenario(), tight, testing::Gains(40, 0.1), ExperimentOutcome::kDiverged},
+  };
+  for (const Failing& c : cases) {
+    const auto controller = std::make_shared<RobustController>(c.scenario.system);
+    SimulationOptions options = c.options;
+    const Experiment fused(c.scenario, controller, options);
+    options.fused_loop = false;
+    const Experiment general(c.scenario, controller, options);
+    for (TraceRecording recording : {TraceRecording::kFull, TraceRecording::kTuning}) {
+      ExperimentInput input = testing::Input(c.gains);
+      input.recording = recording;
+      const Trace a = fused.Run(input), b = general.Run(input);
+      EXPECT_EQ(a.status.outcome, c.outcome) << a.status.message;
+      EXPECT_LT(a.num_recorded, a.num_samples);
+      EXPECT_TRUE(BitIdentical(a, b)) << a.status.message << " | " << b.status.message;
+      EXPECT_EQ(a.status.q, b.status.q);
+      EXPECT_EQ(a.status.qdot, b.status.qdot);
+      EXPECT_TRUE(std::isnan(a.y(a.num_samples - 1, 0)));
+    }
+  }
 }
 
 TEST(PerformancePathsTest, ATuningTraceHoldsTheFullRecordingsYWAndTau) {
@@ -221,6 +289,268 @@ TEST(PerformancePathsTest, SinCosGivesTheBitsOfSinAndCos) {
     ASSERT_EQ(s, std::sin(x)) << x;
     ASSERT_EQ(c, std::cos(x)) << x;
   }
+}
+
+// ------------------------------------------------------------------------------- batches
+
+std::vector<ExperimentInput> SomeInputs(int count, std::uint64_t first_index) {
+  std::vector<ExperimentInput> inputs;
+  for (int i = 0; i < count; ++i) {
+    ExperimentInput input = testing::Input(testing::Gains(10.0 + 7.0 * i, 0.05 + 0.1 * i),
+                                           first_index + static_cast<std::uint64_t>(i));
+    input.recording = TraceRecording::kTuning;
+    inputs.push_back(input);
+  }
+  return inputs;
+}
+
+TEST(BatchTest, ABatchGivesTheBitsOfOneExperimentAtATimeOnAnyThreadCount) {
+  const Scenario s = PaperScenario();
+  SimulationOptions noisy;
+  noisy.noise.sigma_y = noisy.noise.sigma_ydot = 1e-3;
+  noisy.noise.seed = 11;
+  const Experiment e(s, std::make_shared<RobustController>(s.system), noisy);
+  // Different gains, and the same gains under several noise streams.
+  std::vector<ExperimentInput> inputs = SomeInputs(6, 0);
+  for (std::uint64_t index = 0; index < 4; ++index) {
+    inputs.push_back(testing::Input(testing::Gains(40, 0.1), index));
+  }
+  std::vector<Trace> one_by_one(inputs.size());
+  for (std::size_t i = 0; i < inputs.size(); ++i) e.Run(inputs[i], &one_by_one[i]);
+  for (int threads : {1, 2, 3, 0}) {
+    std::vector<Trace> batch(inputs.size());
+    RunBatch(e, inputs, threads, [&](std::size_t i, const Trace& t) { batch[i] = t; });
+    const std::vector<CostParts> parts = RunBatchCostParts(e, inputs, threads);
+    for (std::size_t i = 0; i < inputs.size(); ++i) {
+      EXPECT_TRUE(BitIdentical(batch[i], one_by_one[i])) << "threads " << threads << ", item " << i;
+      const CostParts expected = ComputeCostParts(one_by_one[i]);
+      EXPECT_EQ(parts[i].tracking, expected.tracking);
+      EXPECT_EQ(parts[i].effort, expected.effort);
+    }
+  }
+  // The noise streams differ, so the same gains gave different J.
+  EXPECT_NE(ComputeCostParts(one_by_one[6]).tracking, ComputeCostParts(one_by_one[7]).tracking);
+}
+
+TEST(BatchTest, SerialBatchesRunInOrderInTheCallersThreadAndExceptionsReachTheCaller) {
+  std::vector<std::size_t> order;
+  const std::thread::id caller = std::this_thread::get_id();
+  bool same_thread = true;
+  ParallelForEach(5, 1, [&](std::size_t i, Trace*) {
+    order.push_back(i);
+    same_thread = same_thread && std::this_thread::get_id() == caller;
+  });
+  EXPECT_THAT(order, ::testing::ElementsAre(0, 1, 2, 3, 4));
+  EXPECT_TRUE(same_thread);
+  EXPECT_THROW(ParallelForEach(8, 2,
+                               [](std::size_t i, Trace*) {
+                                 if (i == 5) throw std::runtime_error("item 5");
+                               }),
+               std::runtime_error);
+  EXPECT_EQ(BatchWorkers(3), 3);
+  EXPECT_GE(BatchWorkers(0), 1);
+}
+
+// Records what observers see.
+class Log final : public ExperimentObserver {
+ public:
+  void OnExperiment(const ExperimentRecord& r) override { records.push_back(r); }
+  std::vector<ExperimentRecord> records;
+};
+
+TEST(BatchTest, ProblemRunBatchEqualsRunInOrderCountsBudgetsAndNotifiesInOrder) {
+  const StudySetup setup = BuildSetup(ParseConfig(
+      "[noise]\nsigma_y = 0.001\nsigma_ydot = 0.001\nseed = 3\n", "noisy paper"));
+  std::vector<GainVector> rhos;
+  for (int i = 0; i < 5; ++i) rhos.push_back(testing::Gains(20.0 + 10 * i, 0.1 + 0.2 * i));
+  // Reference: Run one at a time.
+  Problem serial = setup.MakeProblem(4);
+  Log serial_log;
+  serial.AddObserver(&serial_log);
+  std::vector<Trace> serial_traces(4);
+  ASSERT_TRUE(serial.Run(rhos[0], &serial_traces[0]));  // one before the batch: index 0
+  for (int i = 1; i < 4; ++i) ASSERT_TRUE(serial.Run(rhos[static_cast<std::size_t>(i)], &serial_traces[static_cast<std::size_t>(i)]));
+  EXPECT_FALSE(serial.Run(rhos[4], &serial_traces[0]));
+
+  for (int threads : {1, 2}) {
+    Problem batched = setup.MakeProblem(4);
+    Log log;
+    batched.AddObserver(&log);
+    Trace first;
+    ASSERT_TRUE(batched.Run(rhos[0], &first));
+    std::vector<Trace> traces;
+    const std::vector<GainVector> rest(rhos.begin() + 1, rhos.end());
+    EXPECT_EQ(batched.RunBatch(rest, &traces, threads), 3);  // the budget allows 3 of 4
+    ASSERT_EQ(traces.size(), 3u);
+    EXPECT_EQ(batched.experiments_used(), 4);
+    EXPECT_EQ(batched.RunBatch(rest, &traces, threads), 0);
+    EXPECT_TRUE(traces.empty());
+    EXPECT_EQ(batched.best_J(), serial.best_J());
+    EXPECT_EQ(batched.best_rho(), serial.best_rho());
+    ASSERT_EQ(log.records.size(), serial_log.records.size());
+    for (std::size_t i = 0; i < log.records.size(); ++i) {
+      EXPECT_EQ(log.records[i].index, serial_log.records[i].index);
+      EXPECT_EQ(log.records[i].rho, serial_log.records[i].rho);
+      EXPECT_EQ(log.records[i].J, serial_log.records[i].J) << "experiment " << i;
+      EXPECT_EQ(log.records[i].best_J, serial_log.records[i].best_J);
+    }
+    for (std::size_t i = 0; i < traces.size(); ++i) {
+      EXPECT_EQ(traces[i].recording, TraceRecording::kTuning);
+      EXPECT_EQ(traces[i].y, serial_traces[i + 1].y);
+      EXPECT_EQ(traces[i].w, serial_traces[i + 1].w);
+      EXPECT_EQ(traces[i].tau, serial_traces[i + 1].tau);
+    }
+  }
+  Problem p = setup.MakeProblem(10);
+  std::vector<Trace> traces;
+  EXPECT_THROW(p.RunBatch({testing::Gains(40, 0.1), testing::Gains(1e6, 0.1)}, &traces, 2),
+               std::invalid_argument);
+  EXPECT_EQ(p.experiments_used(), 0);  // nothing ran
+}
+
+// A runner with per-call state, read by an observer after each experiment (as compare's
+// grading does): a serial batch reports each experiment before running the next.
+class StatefulRunner final : public ExperimentRunner {
+ public:
+  explicit StatefulRunner(std::shared_ptr<const ExperimentRunner> r) : r_(std::move(r)) {}
+  int num_samples() const override { return r_->num_samples(); }
+  int num_outputs() const override { return r_->num_outputs(); }
+  double sample_time() const override { return r_->sample_time(); }
+  void Run(const ExperimentInput& input, Trace* trace) const override {
+    r_->Run(input, trace);
+    last_tracking = ComputeCostParts(*trace).tracking;
+  }
+  mutable double last_tracking = 0;
+
+ private:
+  std::shared_ptr<const ExperimentRunner> r_;
+};
+
+class ReadsTheRunner final : public ExperimentObserver {
+ public:
+  explicit ReadsTheRunner(const StatefulRunner& r) : r_(r) {}
+  void OnExperiment(const ExperimentRecord& record) override {
+    agree = agree && record.parts.tracking == r_.last_tracking;
+    ++seen;
+  }
+  bool agree = true;
+  int seen = 0;
+
+ private:
+  const StatefulRunner& r_;
+};
+
+TEST(BatchTest, ASerialProblemBatchReportsEachExperimentBeforeTheNextRuns) {
+  const StudySetup setup = BuildSetup(Config{});
+  const auto runner = std::make_shared<StatefulRunner>(setup.runner);
+  Problem problem(runner, setup.lambda.value, setup.gains.box, 10);
+  ReadsTheRunner observer(*runner);
+  problem.AddObserver(&observer);
+  std::vector<Trace> traces;
+  std::vector<GainVector> rhos;
+  for (int i = 0; i < 3; ++i) rhos.push_back(testing::Gains(30.0 + 20 * i, 0.1 + 0.3 * i));
+  EXPECT_EQ(problem.RunBatch(rhos, &traces, 1), 3);
+  EXPECT_EQ(observer.seen, 3);
+  EXPECT_TRUE(observer.agree);
+}
+
+TEST(BatchTest, TheLandscapeIsBitIdenticalOnOneAndTwoThreads) {
+  const StudySetup setup = BuildSetup(Config{});
+  const Landscape one = ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box, 7, 1);
+  const Landscape two = ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box, 7, 2);
+  EXPECT_EQ(one.best_J, two.best_J);
+  EXPECT_EQ(one.best_rho, two.best_rho);
+  EXPECT_EQ(one.experiments, two.experiments);
+  ASSERT_EQ(one.grid.size(), two.grid.size());
+  for (std::size_t i = 0; i < one.grid.size(); ++i) {
+    EXPECT_EQ(one.grid[i].J, two.grid[i].J);
+    EXPECT_EQ(one.grid[i].tracking, two.grid[i].tracking);
+  }
+  const GainVector g1 = FiniteDifferenceGradient(*setup.clean_runner, setup.lambda.value,
+                                                 setup.gains.initial, 1e-3, 1);
+  const GainVector g2 = FiniteDifferenceGradient(*setup.clean_runner, setup.lambda.value,
+                                                 setup.gains.initial, 1e-3, 2);
+  EXPECT_EQ(g1, g2);
+}
+
+// ------------------------------------------------------------------------- the landscape cache
+
+namespace fs = std::filesystem;
+
+TEST(LandscapeCacheTest, ComputedOnceThenReadBackExactlyAndAnUnusableFileIsNamedAndRecomputed) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tunebench-landscape-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const StudySetup setup = BuildSetup(Config{});
+  constexpr int kPoints = 6;
+  std::string note;
+  bool cached = true;
+  const Landscape first = CachedLandscape(setup, kPoints, dir.string(), 2, false, &note, {}, &cached);
+  EXPECT_FALSE(cached);
+  EXPECT_TRUE(note.empty());
+  const Landscape direct =
+      ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box, kPoints, 1);
+  auto expect_same = [](const Landscape& a, const Landscape& b) {
+    EXPECT_EQ(a.names, b.names);
+    EXPECT_EQ(a.best_J, b.best_J);
+    EXPECT_EQ(a.best_rho, b.best_rho);
+    EXPECT_EQ(a.experiments, b.experiments);
+    ASSERT_EQ(a.grid.size(), b.grid.size());
+    for (std::size_t i = 0; i < a.grid.size(); ++i) {
+      EXPECT_EQ(a.grid[i].gains, b.grid[i].gains);
+      EXPECT_EQ(a.grid[i].J, b.grid[i].J);
+      EXPECT_EQ(a.grid[i].tracking, b.grid[i].tracking);
+      EXPECT_EQ(a.grid[i].effort, b.grid[i].effort);
+    }
+  };
+  expect_same(first, direct);
+  const Landscape second = CachedLandscape(setup, kPoints, dir.string(), 1, false, &note, {}, &cached);
+  EXPECT_TRUE(cached);
+  expect_same(second, direct);
+  std::ostringstream a, b;
+  WriteLandscapeCsv(first, a);
+  WriteLandscapeCsv(second, b);
+  EXPECT_EQ(a.str(), b.str());
+
+  // The same file is the problem's ground truth for compare (compare.grid_points = kPoints).
+  Config config;
+  config.compare.grid_points = kPoints;
+  const GroundTruth truth = CachedGroundTruth(config, dir.string(), 1, false, &note);
+  EXPECT_TRUE(truth.from_cache);
+  EXPECT_EQ(truth.J_star, direct.best_J);
+  const fs::path file = dir / (truth.key + ".json");
+  ASSERT_TRUE(fs::exists(file));
+
+  // A cached value this build does not reproduce (a changed simulation) is caught by the rerun.
+  std::string text;
+  {
+    std::ifstream in(file);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string best = fmt::format("\"best_J\": {}", nlohmann::json(direct.best_J).dump());
+  const std::size_t at = text.find(best);
+  ASSERT_NE(at, std::string::npos) << best;
+  std::string stale = text;
+  stale.replace(at, best.size(), fmt::format("\"best_J\": {}", direct.best_J * (1 + 1e-15)));
+  { std::ofstream(file) << stale; }
+  note.clear();
+  const Landscape third = CachedLandscape(setup, kPoints, dir.string(), 1, false, &note, {}, &cached);
+  EXPECT_FALSE(cached);
+  EXPECT_THAT(note, ::testing::HasSubstr(file.string()));
+  EXPECT_THAT(note, ::testing::HasSubstr("could not be used"));
+  expect_same(third, direct);
+
+  // A damaged file is named and recomputed.
+  { std::ofstream(file) << "{\"key\": 3"; }
+  note.clear();
+  const Landscape fourth = CachedLandscape(setup, kPoints, dir.string(), 1, false, &note, {}, &cached);
+  EXPECT_FALSE(cached);
+  EXPECT_THAT(note, ::testing::HasSubstr(file.string()));
+  expect_same(fourth, direct);
+  // And the file is good again.
+  CachedLandscape(setup, kPoints, dir.string(), 1, false, &note, {}, &cached);
+  EXPECT_TRUE(cached);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -193,11 +193,8 @@ int Problem::RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* t
     input.experiment_index = static_cast<std::uint64_t>(used_ + i);
     input.recording = TraceRecording::kTuning;
   }
-  ParallelForEach(inputs.size(), threads, [&](std::size_t i, Trace* /*scratch*/) {
-    runner_->Run(inputs[i], &(*traces)[i]);
-  });
-  // What Run does after its experiment, in input order.
-  for (int i = 0; i < count; ++i) {
+  // What Run does after its experiment.
+  auto report = [&](int i) {
     const Trace& trace = (*traces)[static_cast<std::size_t>(i)];
     ExperimentRecord record;
     record.index = used_++;
@@ -213,6 +210,19 @@ int Problem::RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* t
     }
     record.best_J = best_J_;
     for (ExperimentObserver* o : observers_) o->OnExperiment(record);
+  };
+  if (BatchWorkers(threads) == 1) {
+    // One by one, each reported before the next runs: exactly a sequence of Run calls, so a
+    // runner whose observers read its state after each experiment (compare's grading) works.
+    for (int i = 0; i < count; ++i) {
+      runner_->Run(inputs[static_cast<std::size_t>(i)], &(*traces)[static_cast<std::size_t>(i)]);
+      report(i);
+    }
+  } else {
+    ParallelForEach(inputs.size(), threads, [&](std::size_t i, Trace* /*scratch*/) {
+      runner_->Run(inputs[i], &(*traces)[i]);
+    });
+    for (int i = 0; i < count; ++i) report(i);
   }
   return count;
 }

@@ -138,15 +138,17 @@ class Problem {
 
   // ---- Batched experiments (tuners/batch.h) ----------------------------------------------------
   // Runs one experiment (r = 0) at each ρ of `rhos`, spread over `threads` workers (1: one after
-  // the other in this thread; 0: every core), with exactly the effect of calling
+  // the other in this thread; 0: every core), with the effect of calling
   // Run(rhos[i], &(*traces)[i]) for i = 0, 1, … in order: experiment i takes noise stream
   // experiments_used() + i, and is counted, updates the best ρ and J and is reported to the
-  // observers in input order, after the batch — so budgets, observers and results do not depend
-  // on `threads`. Runs as many as the budget allows (the first experiments_left()) and returns
-  // how many ran; traces->size() becomes that number, each a kTuning trace (y, w, τ). Throws
-  // std::invalid_argument, before running any, when a ρ lies outside the box. With threads != 1
-  // the runner is called concurrently: the simulated runners are safe (Experiment::Run is), a
-  // runner that keeps per-call state (compare's GradingRunner) needs threads = 1.
+  // observers in input order — so budgets, observers and results do not depend on `threads`.
+  // Runs as many as the budget allows (the first experiments_left()) and returns how many ran;
+  // traces->size() becomes that number, each a kTuning trace (y, w, τ). Throws
+  // std::invalid_argument, before running any, when a ρ lies outside the box. threads = 1 runs
+  // and reports each experiment before the next, exactly as Run does. Otherwise all run first,
+  // concurrently, then are reported: the simulated runners are safe to call so (Experiment::Run
+  // is); a runner with per-call state, such as compare's GradingRunner (its observer reads the
+  // last experiment's clean J), needs threads = 1.
   int RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces, int threads = 1);
 
  private:

@@ -89,7 +89,7 @@ GroundTruth MultiStart(const StudySetup& setup, int threads, const ProgressCallb
       truth.rho_star = s.best_rho;
     }
   }
-  if (progress) progress(planned, planned);  // ends the line (starts may stop early)
+  if (progress) progress(done, done);  // ends the line: starts stop early, below `planned`
   truth.procedure = fmt::format("LN_BOBYQA in log gains from {} seeded starts (ρ0 and log-uniform "
                                 "in the box), {} experiments each",
                                 kTruthStarts, kTruthStartBudget);
@@ -290,7 +290,8 @@ GroundTruth CachedGroundTruth(const Config& config, const std::string& cache_dir
   }
   const Config clean = NoiseFree(config);
   const StudySetup setup = BuildSetup(clean);
-  const ProgressCallback shown = progress ? progress : TerminalProgress("ground truth");
+  const ProgressCallback shown =
+      progress ? progress : TerminalProgress(fmt::format("computing the ground truth ({})", key));
   Landscape land;
   const GroundTruth truth = ComputeGroundTruth(setup, threads, shown, &land);
   const bool grid = !land.grid.empty();

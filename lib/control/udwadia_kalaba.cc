@@ -92,6 +92,29 @@ bool UdwadiaKalaba::Compute(double t, const PositionVector& q, const PositionVec
     }
     G_inv.resize(1, 1);
     G_inv(0, 0) = 1.0 / g;
+  } else if (h == 2) {
+    // Two rows (the swinging-link task): the symmetric 2 × 2 eigenproblem in closed form (from G's
+    // lower triangle, as the solver below reads it) and G⁻¹ by the adjugate. The same check and
+    // message as the general case; a third of the h = 2 experiment's time less than the iterative solver, and the
+    // same J to rounding (tests/performance_paths_test.cc: ≤ 1e-13 relative).
+    const double a = G(0, 0), b = G(1, 0), d = G(1, 1);
+    const double half_difference = 0.5 * (a - d);
+    const double radius = std::sqrt(half_difference * half_difference + b * b);
+    const double mean = 0.5 * (a + d);
+    const double ev_min = mean - radius, ev_max = mean + radius;
+    const double tol = options_.rank_tolerance * options_.rank_tolerance;
+    if (!(ev_min > tol * ev_max)) {
+      *error = fmt::format(
+          "constraint Jacobian A has lost rank (singular values of A M̄^(-1/2): min² = {:.3g}, "
+          "max² = {:.3g}, ratio below rank_tolerance {:.3g}) at {}",
+          ev_min, ev_max, options_.rank_tolerance, StateText(t, q, qdot));
+      return false;
+    }
+    const double inv_det = 1.0 / (a * d - b * b);
+    G_inv.resize(2, 2);
+    G_inv(0, 0) = d * inv_det;
+    G_inv(0, 1) = G_inv(1, 0) = -b * inv_det;
+    G_inv(1, 1) = a * inv_det;
   } else {
     const Eigen::SelfAdjointEigenSolver<BoundedMatrix<kMaxConstraints, kMaxConstraints>> eig(G);
     const auto& ev = eig.eigenvalues();  // ascending

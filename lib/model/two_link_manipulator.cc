@@ -53,7 +53,13 @@ void TwoLinkManipulator::Dynamics(double /*t*/, const PositionVector& q,
   const std::uint64_t q0_bits = std::bit_cast<std::uint64_t>(q[0]);
   const std::uint64_t q1_bits = std::bit_cast<std::uint64_t>(q[1]);
   if (!memo.valid || q0_bits != memo.q0_bits || q1_bits != memo.q1_bits) {
-    memo = {q0_bits, q1_bits, true, TrigOf(q[0], q[1])};
+    // Field by field: sincos stores its results as 8-byte scalars, and copying them on as a
+    // struct reads them back as 16-byte packets, which stall on store forwarding.
+    memo.q0_bits = q0_bits;
+    memo.q1_bits = q1_bits;
+    memo.valid = true;
+    SinCos(q[0], &memo.trig.s1, &memo.trig.c1);
+    SinCos(q[1], &memo.trig.s2, &memo.trig.c2);
   }
   double M00, M01, M11, Q0, Q1;
   DynamicsFromTrig(memo.trig, qdot[0], qdot[1], p[0], p[1], &M00, &M01, &M11, &Q0, &Q1);

@@ -761,7 +761,8 @@ std::shared_ptr<const FusedPlan> MakeFusedPlan(const Scenario& scenario, const C
   } else if (const auto* nominal = dynamic_cast<const NominalController*>(&controller)) {
     uk = &nominal->uk();
     law = FusedPlan::Law::kNominal;
-  } else if (const auto* arc = dynamic_cast<const ArcController*>(&controller)) {
+  } else if (const auto* arc = dynamic_cast<const ArcController*>(&controller);
+             arc != nullptr && arc->P().rows() == 1) {
     uk = &arc->uk();
     law = FusedPlan::Law::kArc;
     plan->arc_tune_P = arc->options().tune_P;
