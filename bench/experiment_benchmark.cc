@@ -23,7 +23,7 @@
 //   BM_ProblemExperiment       one experiment of a suite problem at its ρ0 (2, 4, 4, 6 gains)
 //   BM_Batch                   64 canonical experiments through RunBatchCostParts on 1 and 2
 //                              threads (wall time; experiments/s)
-//   BM_Landscape               ComputeLandscape, 16 × 16 grid + polish, on 1 and 2 threads
+//   BM_Landscape               ComputeLandscape, 40 × 40 grid + polish, on 1 and 2 threads
 //                              (wall time; bit-identical to 1 thread, checked in the set-up)
 //   BM_IftIteration            one IFT iteration on the paper's problem (2 experiments and the
 //                              gradient estimate), and BM_IftGradientEstimate the estimate alone
@@ -198,11 +198,11 @@ void BM_Batch(benchmark::State& state) {
 }
 BENCHMARK(BM_Batch)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
 
-// The landscape of the paper's problem on a 16 × 16 grid with its polish.
+// The landscape of the paper's problem on the reproduction's 40 × 40 grid with its polish.
 void BM_Landscape(benchmark::State& state) {
   static const StudySetup setup = BuildSetup(Config{});
   const int threads = static_cast<int>(state.range(0));
-  constexpr int kPoints = 16;
+  constexpr int kPoints = 40;  // the reproduction's landscape
   auto compute = [&](int t) {
     return ComputeLandscape(*setup.clean_runner, setup.lambda.value, setup.gains.box, kPoints, t);
   };
