@@ -12,7 +12,9 @@
 //   - glibc's sincos gives the bits of std::sin and std::cos;
 //   - batches (lib/sim/batch.h, tuners/batch.h, Problem::RunBatch, the landscape) give the bits
 //     of one experiment at a time on 1 and 2 threads, and Problem::RunBatch counts and notifies
-//     as Run does;
+//     as Run does; BatchedPoints hands points out in order within the budget, and the tuners
+//     that batch (random search, BO's design, DE's and PSO's initial population) give the same
+//     run on 1 and 2 threads;
 //   - the landscape cache gives back exactly what was computed and names a file it cannot use.
 #include <cmath>
 #include <iostream>
@@ -38,6 +40,7 @@
 #include "experiments/setup/setup.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/suite/truth.h"
+#include "experiments/tuner_registry.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/two_link_manipulator.h"
 #include "lib/sim/batch.h"
@@ -452,6 +455,109 @@ TEST(BatchTest, ASerialProblemBatchReportsEachExperimentBeforeTheNextRuns) {
   EXPECT_EQ(problem.RunBatch(rhos, &traces, 1), 3);
   EXPECT_EQ(observer.seen, 3);
   EXPECT_TRUE(observer.agree);
+}
+
+TEST(BatchTest, BatchedPointsHandsOutPointsInOrderWithinTheBudget) {
+  const StudySetup setup = BuildSetup(Config{});
+  auto point = [](int i) { return testing::Gains(20.0 + 5 * i, 0.1 + 0.1 * i); };
+  for (int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    // A count below the budget: every point, then false without running more.
+    Problem problem = setup.MakeProblem(10);
+    problem.set_batch_threads(threads);
+    std::vector<int> calls;
+    BatchedPoints points(problem, [&](int i) { calls.push_back(i); return point(i); }, 3);
+    GainVector rho;
+    const Trace* trace = nullptr;
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_TRUE(points.Next(&rho, &trace));
+      EXPECT_EQ(rho, point(i));
+      EXPECT_EQ(points.next_index(), i + 1);
+      EXPECT_EQ(points.experiments_through(), i + 1);  // the count right after point i ran
+      Trace alone;
+      Problem reference = setup.MakeProblem(10);
+      for (int k = 0; k < i; ++k) reference.Run(point(k), &alone);  // noise stream i
+      reference.Run(point(i), &alone);
+      EXPECT_EQ(problem.Cost(*trace), reference.Cost(alone)) << "point " << i;
+    }
+    EXPECT_FALSE(points.Next(&rho, &trace));
+    EXPECT_EQ(problem.experiments_used(), 3);
+    EXPECT_THAT(calls, ::testing::ElementsAre(0, 1, 2));
+    // The budget below the count: a batch never asks for more than is left.
+    Problem small = setup.MakeProblem(3);
+    small.set_batch_threads(threads);
+    BatchedPoints unbounded(small, point);
+    int handed = 0;
+    while (unbounded.Next(&rho, &trace)) ++handed;
+    EXPECT_EQ(handed, 3);
+    EXPECT_EQ(unbounded.next_index(), 3);
+    EXPECT_EQ(small.experiments_used(), 3);
+  }
+  Problem problem = setup.MakeProblem(3);
+  EXPECT_THROW(problem.set_batch_threads(-1), std::invalid_argument);
+}
+
+// Records every iteration a tuner reports.
+class Iterations final : public IterationCallback {
+ public:
+  CallbackResult operator()(const IterationInfo& info) override {
+    seen.push_back(info);
+    return CallbackResult::kContinue;
+  }
+  std::vector<IterationInfo> seen;
+};
+
+// The tuners that batch what they know ahead (random search's samples, BO's initial design, DE's
+// and PSO's initial population) give the same run on 1 and 2 batch threads: experiments,
+// iterations, recommendation and summary. Noisy, and a budget that ends mid-batch.
+TEST(BatchTest, BatchingTunersGiveTheSameRunOnOneAndTwoThreads) {
+  const Config config = ParseConfig(
+      "[noise]\nsigma_y = 0.001\nsigma_ydot = 0.001\nseed = 5\n", "noisy paper");
+  const StudySetup setup = BuildSetup(config);
+  for (const std::string name : {"random", "bo", "pagmo-sade", "pagmo-pso"}) {
+    SCOPED_TRACE(name);
+    struct Outcome {
+      std::vector<ExperimentRecord> experiments;
+      std::vector<IterationInfo> iterations;
+      TuneSummary summary;
+    };
+    auto tune = [&](int threads) {
+      Outcome out;
+      Problem problem = setup.MakeProblem(23);
+      problem.set_batch_threads(threads);
+      Log log;
+      Iterations iterations;
+      TuneOptions options;
+      options.budget = 23;
+      options.seed = 11;
+      options.observers = {&log};
+      options.callbacks = {&iterations};
+      auto tuner = TunerRegistry::Global().CreateFor(name, config, setup.gains.box);
+      out.summary = tuner->Tune(problem, setup.gains.initial, options);
+      out.experiments = log.records;
+      out.iterations = iterations.seen;
+      return out;
+    };
+    const Outcome one = tune(1);
+    const Outcome two = tune(2);
+    ASSERT_EQ(one.experiments.size(), 23u);
+    ASSERT_EQ(two.experiments.size(), one.experiments.size());
+    for (std::size_t i = 0; i < one.experiments.size(); ++i) {
+      EXPECT_EQ(two.experiments[i].rho, one.experiments[i].rho) << "experiment " << i;
+      EXPECT_EQ(two.experiments[i].J, one.experiments[i].J) << "experiment " << i;
+    }
+    ASSERT_EQ(two.iterations.size(), one.iterations.size());
+    for (std::size_t i = 0; i < one.iterations.size(); ++i) {
+      EXPECT_EQ(two.iterations[i].experiments, one.iterations[i].experiments) << "iteration " << i;
+      EXPECT_EQ(two.iterations[i].rho, one.iterations[i].rho) << "iteration " << i;
+      EXPECT_EQ(two.iterations[i].J, one.iterations[i].J) << "iteration " << i;
+    }
+    EXPECT_EQ(two.summary.reason, one.summary.reason);
+    EXPECT_EQ(two.summary.message, one.summary.message);
+    EXPECT_EQ(two.summary.final_rho, one.summary.final_rho);
+    EXPECT_EQ(two.summary.recommended_rho, one.summary.recommended_rho);
+    EXPECT_EQ(two.summary.best_J, one.summary.best_J);
+  }
 }
 
 TEST(BatchTest, TheLandscapeIsBitIdenticalOnOneAndTwoThreads) {

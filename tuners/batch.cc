@@ -1,5 +1,6 @@
 #include "tuners/batch.h"
 
+#include <algorithm>
 #include <mutex>
 #include <stdexcept>
 
@@ -31,6 +32,33 @@ std::vector<CostParts> BatchCostParts(const ExperimentRunner& runner,
     }
   });
   return parts;
+}
+
+BatchedPoints::BatchedPoints(Problem& problem, std::function<GainVector(int)> point, int count)
+    : problem_(problem), point_(std::move(point)), count_(count) {
+  if (!point_) throw std::invalid_argument("BatchedPoints: point is null");
+  if (count_ < 0) throw std::invalid_argument("BatchedPoints: count < 0");
+}
+
+bool BatchedPoints::Next(GainVector* rho, const Trace** trace) {
+  if (at_ == traces_.size()) {
+    // A batch ran short of its points only when the budget ran out.
+    if (traces_.size() < rhos_.size()) return false;
+    const int size = std::min({BatchWorkers(problem_.batch_threads()), count_ - next_,
+                               problem_.experiments_left()});
+    if (size <= 0) return false;
+    rhos_.clear();
+    for (int i = 0; i < size; ++i) rhos_.push_back(point_(next_ + i));
+    batch_start_ = problem_.experiments_used();
+    problem_.RunBatch(rhos_, &traces_);
+    at_ = 0;
+    if (traces_.empty()) return false;
+  }
+  *rho = rhos_[at_];
+  *trace = &traces_[at_];
+  ++at_;
+  ++next_;
+  return true;
 }
 
 namespace {

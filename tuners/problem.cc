@@ -156,22 +156,33 @@ bool Problem::Run(const GainVector& rho, Trace* trace, const Eigen::MatrixXd* re
   input.reference = reference;
   input.experiment_index = static_cast<std::uint64_t>(used_);
   runner_->Run(input, trace);
+  Record(rho, reference != nullptr, *trace);
+  return true;
+}
 
+void Problem::Record(const GainVector& rho, bool injected, const Trace& trace) {
   ExperimentRecord record;
   record.index = used_++;
   record.rho = rho;
-  record.injected = reference != nullptr;
-  record.ok = trace->status.ok();
-  record.parts = ComputeCostParts(*trace);
+  record.injected = injected;
+  record.ok = trace.status.ok();
+  record.parts = ComputeCostParts(trace);
   record.J = record.parts.Total(lambda_);
-  record.message = trace->status.message;
+  record.message = trace.status.message;
   if (!record.injected && record.ok && record.J < best_J_) {
     best_J_ = record.J;
     best_rho_ = rho;
   }
   record.best_J = best_J_;
   for (ExperimentObserver* o : observers_) o->OnExperiment(record);
-  return true;
+}
+
+void Problem::set_batch_threads(int threads) {
+  if (threads < 0) {
+    throw std::invalid_argument(
+        fmt::format("Problem::set_batch_threads: threads = {} (expected >= 0; 0 = every core)", threads));
+  }
+  batch_threads_ = threads;
 }
 
 // ---- Batched experiments ----------------------------------------------------------------------
@@ -193,23 +204,8 @@ int Problem::RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* t
     input.experiment_index = static_cast<std::uint64_t>(used_ + i);
     input.recording = TraceRecording::kTuning;
   }
-  // What Run does after its experiment.
   auto report = [&](int i) {
-    const Trace& trace = (*traces)[static_cast<std::size_t>(i)];
-    ExperimentRecord record;
-    record.index = used_++;
-    record.rho = inputs[static_cast<std::size_t>(i)].gains;
-    record.injected = false;
-    record.ok = trace.status.ok();
-    record.parts = ComputeCostParts(trace);
-    record.J = record.parts.Total(lambda_);
-    record.message = trace.status.message;
-    if (record.ok && record.J < best_J_) {
-      best_J_ = record.J;
-      best_rho_ = record.rho;
-    }
-    record.best_J = best_J_;
-    for (ExperimentObserver* o : observers_) o->OnExperiment(record);
+    Record(inputs[static_cast<std::size_t>(i)].gains, false, (*traces)[static_cast<std::size_t>(i)]);
   };
   if (BatchWorkers(threads) == 1) {
     // One by one, each reported before the next runs: exactly a sequence of Run calls, so a

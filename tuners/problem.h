@@ -149,14 +149,29 @@ class Problem {
   // concurrently, then are reported: the simulated runners are safe to call so (Experiment::Run
   // is); a runner with per-call state, such as compare's GradingRunner (its observer reads the
   // last experiment's clean J), needs threads = 1.
-  int RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces, int threads = 1);
+  int RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces, int threads);
+  // The same over batch_threads() workers: what tuners call (tuners/batch.h, BatchedPoints).
+  int RunBatch(const std::vector<GainVector>& rhos, std::vector<Trace>* traces) {
+    return RunBatch(rhos, traces, batch_threads_);
+  }
+  // Workers for a tuner's batches (0: every core). 1 by default, which keeps a tuner's runs
+  // exactly a sequence of Run calls; a study running one tuning run at a time (`tunebench tune`)
+  // raises it, while compare and sweeps keep 1 and run whole tuning runs in parallel instead.
+  // Results do not depend on it (RunBatch above).
+  void set_batch_threads(int threads);
+  int batch_threads() const { return batch_threads_; }
 
  private:
+  // Counts the experiment just run at ρ, updates the best ρ and J (not for injected
+  // references) and tells the observers: the one bookkeeping of Run and RunBatch.
+  void Record(const GainVector& rho, bool injected, const Trace& trace);
+
   std::shared_ptr<const ExperimentRunner> runner_;
   double lambda_;
   GainBox box_;
   int budget_;
   int used_ = 0;
+  int batch_threads_ = 1;
   GainVector best_rho_;
   GainVector recommended_;  // empty until the tuner recommends
   double best_J_ = std::numeric_limits<double>::infinity();

@@ -12,6 +12,7 @@
 
 #include "experiments/commands/commands.h"
 #include "experiments/io/atomic_file.h"
+#include "experiments/setup/threads.h"
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
 
@@ -59,6 +60,7 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
     auto controller = std::make_shared<std::string>();
     auto budget = std::make_shared<int>(0);
     auto iterations = std::make_shared<std::optional<int>>();
+    auto threads = std::make_shared<int>(0);
     CLI::App* cmd = app.add_subcommand(
         "tune", "One tuning run (tuner.kind on the configured controller's gains, from ρ0) into a "
                 "run folder.");
@@ -72,6 +74,11 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
                     "overrides tuner.max_iterations (default: the tuner's own; ift: 8)")
         ->check(IntegerIn(0, 1000000));
     cmd->add_option("--out", *out, "run folder (default notebooks-data/results/runs/<run id>)");
+    cmd->add_option("--threads", *threads,
+                    "workers for the points a tuner knows ahead (random search's samples, BO's "
+                    "initial design, DE's and PSO's initial population; 0: all cores); the "
+                    "results do not depend on it")
+        ->check(IntegerIn(0, 4096));
     cmd->callback([=] {
       Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
       if (!tuner->empty()) config.tuner.kind = *tuner;
@@ -81,7 +88,7 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
       Validate(config);
       const std::string dir = out->empty() ? "notebooks-data/results/runs/" + RunId(config) : *out;
       CheckOutputDir(dir, {"config.toml", "experiments.csv", "iterations.csv", "manifest.json"});
-      const TuningRunResult r = RunTuning(config, dir);
+      const TuningRunResult r = RunTuning(config, dir, "tune", {}, ResolveThreads(*threads, "tune"));
       std::vector<std::string> best;
       for (std::size_t i = 0; i < r.gain_names.size(); ++i) {
         best.push_back(fmt::format("{} = {:.6g}", r.gain_names[i], r.best_rho[static_cast<Eigen::Index>(i)]));

@@ -237,7 +237,8 @@ bool IsCompleteRun(const std::string& run_dir) {
 }
 
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir, const std::string& command,
-                          const std::vector<std::pair<std::string, std::string>>& axes) {
+                          const std::vector<std::pair<std::string, std::string>>& axes,
+                          int batch_threads) {
   const StudySetup setup = BuildSetup(config);
   TuningRunResult result;
   result.run_id = RunId(config);
@@ -254,6 +255,7 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
                        {"scenario.uncertainty.seed", config.scenario.uncertainty.seed}};
 
   Problem problem = setup.MakeProblem(config.tuner.budget);
+  problem.set_batch_threads(batch_threads);
   ExperimentLog log(result.run_id, tuner->name(), setup.gains.names);
   TuneOptions options;
   options.max_iterations = config.tuner.max_iterations;

@@ -40,9 +40,12 @@ struct TuningRunResult {
 // tuner.budget and tuner.max_iterations, and writes the run folder. A tuner failure is a result (its reason is
 // "failure"), not an exception; bad configuration throws ConfigError before anything is written.
 // `axes` (key → value text) goes into the manifest, so merged results can be grouped by it.
+// `batch_threads` is the tuner's batch workers (Problem::set_batch_threads; 0 = every core): 1 in
+// a sweep, which runs whole runs in parallel; the run's results do not depend on it.
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir,
                           const std::string& command = "tune",
-                          const std::vector<std::pair<std::string, std::string>>& axes = {});
+                          const std::vector<std::pair<std::string, std::string>>& axes = {},
+                          int batch_threads = 1);
 
 // The data files of a run folder whose checksums the manifest records.
 inline const std::vector<std::string> kRunDataFiles = {"config.toml", "experiments.csv",

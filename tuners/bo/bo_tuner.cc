@@ -12,6 +12,8 @@
 #include <fmt/format.h>
 #include <nlopt.hpp>
 
+#include "tuners/batch.h"
+
 namespace tunebench {
 namespace {
 
@@ -478,13 +480,22 @@ void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions
       options_.initial_points > 0 ? options_.initial_points : DefaultInitialPoints(n);
   const std::vector<Eigen::VectorXd> design = bo.InitialDesign(u0, design_size);
 
-  Trace trace;
+  // The design is known ahead of its results: run a batch at a time (problem.batch_threads()).
+  const int design_count = static_cast<int>(design.size());
+  BatchedPoints design_runs(
+      problem, [&](int i) { return i == 0 ? rho0 : GainVector(to_rho(design[static_cast<std::size_t>(i)])); },
+      design_count);
+  Trace proposed_trace;
   std::vector<GainVector> evaluated;  // ρ of observation i
   GainVector last_rho;
   for (int i = 0;; ++i) {
     Eigen::VectorXd u;
-    if (i < static_cast<int>(design.size())) {
+    GainVector rho;
+    const Trace* trace = &proposed_trace;
+    bool ran = false;
+    if (i < design_count) {
       u = design[static_cast<std::size_t>(i)];
+      ran = design_runs.Next(&rho, &trace);
     } else if (problem.experiments_left() > 0) {
       try {
         u = bo.Propose();
@@ -494,18 +505,17 @@ void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions
                                        i, bo.size(), e.what());
         break;
       }
-    } else {
-      u = u0;  // refused below without a useless fit
+      rho = to_rho(u);
+      ran = problem.Run(rho, &proposed_trace);
     }
-    const GainVector rho = i == 0 ? rho0 : to_rho(u);
-    if (!problem.Run(rho, &trace)) {
+    if (!ran) {
       summary->reason = StopReason::kBudget;
       summary->message = fmt::format(
           "the budget of {} experiments is spent after {} experiments ({} of the initial design)",
-          problem.budget(), i, std::min<int>(i, static_cast<int>(design.size())));
+          problem.budget(), i, std::min(i, design_count));
       break;
     }
-    const double J = problem.Cost(trace);
+    const double J = problem.Cost(*trace);
     bo.Add(u, J);
     evaluated.push_back(rho);
     // The recommendation: the best measured point during the initial design, then the GP's
@@ -523,10 +533,10 @@ void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions
 
     IterationInfo info;
     info.iteration = i;
-    info.experiments = problem.experiments_used();
+    info.experiments = i < design_count ? design_runs.experiments_through() : problem.experiments_used();
     info.rho = rho;
     info.J = J;
-    info.parts = problem.Parts(trace);
+    info.parts = problem.Parts(*trace);
     if (i > 0) info.step = rho - last_rho;
     last_rho = rho;
     if (ReportIteration(options, info, summary)) {

@@ -20,6 +20,7 @@
 #include <pagmo/types.hpp>
 
 #include "lib/core/random.h"
+#include "tuners/batch.h"
 
 namespace tunebench {
 namespace {
@@ -94,18 +95,30 @@ class Run {
       throw std::runtime_error("pagmo proposed a non-finite point (its search distribution "
                                "degenerated)");
     }
+    if (!problem->Run(GainsOf(x), &trace_)) throw Stop{StopReason::kBudget};
+    return Account(x, trace_);
+  }
+
+  // The gains search point x stands for: clamped to the box, and ρ0 exactly at x0.
+  GainVector GainsOf(const GainVector& x) const {
     const GainVector xp = x.cwiseMax(lo).cwiseMin(hi);
-    const GainVector rho = xp == x0 ? rho0 : problem->box().FromSearch(xp, log);
-    if (!problem->Run(rho, &trace_)) throw Stop{StopReason::kBudget};
+    return xp == x0 ? rho0 : problem->box().FromSearch(xp, log);
+  }
+
+  // Counts the experiment just run at GainsOf(x) with this trace into the generation and returns
+  // the value pagmo gets (J, a penalty for a failed run, plus the out-of-box term).
+  double Account(const GainVector& x, const Trace& trace) {
+    const GainVector xp = x.cwiseMax(lo).cwiseMin(hi);
+    const GainVector rho = GainsOf(x);
     ++in_generation;
-    const double J = problem->Cost(trace_);
+    const double J = problem->Cost(trace);
     double value;
     if (std::isfinite(J)) {
       worst_finite_J_ = std::max(worst_finite_J_, J);
       if (J < best_J_) {
         best_J_ = J;
         best_rho_ = rho;
-        best_parts_ = problem->Parts(trace_);
+        best_parts_ = problem->Parts(trace);
       }
       value = J;
     } else {
@@ -419,8 +432,19 @@ void PagmoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
       // Iteration 0: the initial population, ρ0 and uniform points, every one an experiment.
       pagmo::population pop(prob, 0u, AlgorithmSeed(options.seed, 0));
       run.Begin(population, false);
-      pop.push_back(ToPagmo(x0));
-      for (int i = 1; i < population; ++i) pop.push_back(ToPagmo(uniform_point()));
+      std::vector<GainVector> initial = {x0};
+      for (int i = 1; i < population; ++i) initial.push_back(uniform_point());
+      // Known ahead of their results: run a batch at a time (problem.batch_threads()). The
+      // generations that follow are pagmo's, which evaluates them one at a time.
+      BatchedPoints initial_runs(
+          problem, [&](int i) { return run.GainsOf(initial[static_cast<std::size_t>(i)]); },
+          population);
+      for (const GainVector& x : initial) {
+        GainVector rho;
+        const Trace* trace = nullptr;
+        if (!initial_runs.Next(&rho, &trace)) throw Stop{StopReason::kBudget};
+        pop.push_back(ToPagmo(x), {run.Account(x, *trace)});
+      }
       const unsigned generations = Generations(problem.experiments_left(), population);
       const unsigned seed = AlgorithmSeed(options.seed, 0);
       if (algorithm == Algorithm::kSade) {

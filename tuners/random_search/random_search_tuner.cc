@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "lib/core/random.h"
+#include "tuners/batch.h"
 
 namespace tunebench {
 namespace {
@@ -29,20 +30,21 @@ void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
   const GainVector width = box.SearchUpper(true) - lo;
   Random rng(StreamSeed(options.seed, kSampleStream));
 
-  Trace trace;
+  // The samples are known ahead of their results: run a batch at a time (problem.batch_threads()).
+  BatchedPoints samples(problem, [&](int i) {
+    if (i == 0 && options_.include_initial) return rho0;
+    GainVector rho(n);
+    for (int j = 0; j < n; ++j) {
+      const double x = lo[j] + width[j] * rng.Uniform();
+      rho[j] = box.is_log(j) ? std::exp(x) : x;
+    }
+    return GainVector(box.Project(rho));  // exp(log ub) may round just above ub
+  });
   GainVector last_rho;
   for (int i = 0;; ++i) {
-    GainVector rho(n);
-    if (i == 0 && options_.include_initial) {
-      rho = rho0;
-    } else {
-      for (int j = 0; j < n; ++j) {
-        const double x = lo[j] + width[j] * rng.Uniform();
-        rho[j] = box.is_log(j) ? std::exp(x) : x;
-      }
-      rho = box.Project(rho);  // exp(log ub) may round just above ub
-    }
-    if (!problem.Run(rho, &trace)) {
+    GainVector rho;
+    const Trace* trace = nullptr;
+    if (!samples.Next(&rho, &trace)) {
       summary->reason = StopReason::kBudget;
       summary->message = fmt::format("the budget of {} experiments is spent after {} samples",
                                      problem.budget(), i);
@@ -50,10 +52,10 @@ void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
     }
     IterationInfo info;
     info.iteration = i;
-    info.experiments = problem.experiments_used();
+    info.experiments = samples.experiments_through();
     info.rho = rho;
-    info.J = problem.Cost(trace);
-    info.parts = problem.Parts(trace);
+    info.J = problem.Cost(*trace);
+    info.parts = problem.Parts(*trace);
     if (i > 0) info.step = rho - last_rho;
     last_rho = rho;
     if (ReportIteration(options, info, summary)) {
