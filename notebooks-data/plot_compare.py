@@ -270,12 +270,14 @@ def landscape_from_folder(folder, run_dirs=()):
 
 def main(folder, run_dirs=()):
     out = lambda name: os.path.join(folder, name)
-    if os.path.exists(out("curves.csv")):
-        plotting.save(convergence_figure(pd.read_csv(out("curves.csv"))), out("convergence"))
-    if os.path.exists(out("ecdf.csv")):
-        plotting.save(ecdf_figure(pd.read_csv(out("ecdf.csv"))), out("ecdf"))
+    jobs = []
     if os.path.exists(out("landscape.csv")):
-        plotting.save(landscape_from_folder(folder, run_dirs), out("landscape"))
+        jobs.append((out("landscape"), lambda: landscape_from_folder(folder, run_dirs)))
+    if os.path.exists(out("curves.csv")):
+        jobs.append((out("convergence"), lambda: convergence_figure(pd.read_csv(out("curves.csv")))))
+    if os.path.exists(out("ecdf.csv")):
+        jobs.append((out("ecdf"), lambda: ecdf_figure(pd.read_csv(out("ecdf.csv")))))
+    plotting.save_all(jobs)
 
 
 if __name__ == "__main__":

@@ -132,25 +132,29 @@ def main(folder):
     names = legends(folder)
     traces = load_traces(folder)
     have = lambda *labels: all(label in traces for label in labels)
+    # The slowest first: the workers then finish together.
+    jobs = []
+    if os.path.exists(out("landscape.csv")):
+        jobs.append((out("landscape"), lambda: landscape_figure(folder)))
+    if have("i0", "i8", "arc"):
+        jobs.append((out("fig8_torques"), lambda: torques_figure(traces, names, ["i0", "i8", "arc"])))
+    if have("i0", "i8", "i8_nominal_plant"):
+        jobs.append((out("fig5_constraint_error"),
+                     lambda: constraint_figure(traces, names, ["i0", "i8", "i8_nominal_plant"])))
+    if have("i8", "arc"):
+        comparison = {**names, "i8": "robust, " + names["i8"]}
+        jobs.append((out("fig7_constraint_comparison"),
+                     lambda: constraint_figure(traces, comparison, ["i8", "arc"])))
     for n in (8, 50):
         if os.path.exists(out(f"iterations_{n}.csv")):
-            fig = iterations_figure(pd.read_csv(out(f"iterations_{n}.csv")))
-            plotting.save(fig, out(f"fig{4 if n == 8 else 6}_iterations_{n}"))
-    if have("i0", "i8", "i8_nominal_plant"):
-        plotting.save(constraint_figure(traces, names, ["i0", "i8", "i8_nominal_plant"]),
-                      out("fig5_constraint_error"))
-    if have("i8", "arc"):
-        plotting.save(constraint_figure(traces, {**names, "i8": "robust, " + names["i8"]},
-                                        ["i8", "arc"]),
-                      out("fig7_constraint_comparison"))
-    if os.path.exists(out("landscape.csv")):
-        plotting.save(landscape_figure(folder), out("landscape"))
+            table = pd.read_csv(out(f"iterations_{n}.csv"))
+            jobs.append((out(f"fig{4 if n == 8 else 6}_iterations_{n}"),
+                         lambda table=table: iterations_figure(table)))
+    plotting.save_all(jobs)
     if have("i0", "i8", "arc"):
-        plotting.save(torques_figure(traces, names, ["i0", "i8", "arc"]), out("fig8_torques"))
         for old in OLD_FIGURES:
             if os.path.exists(out(old)):
                 os.remove(out(old))
-
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:

@@ -10,7 +10,8 @@
 What it fixes, once for all figures (`/usr/bin/python3 notebooks-data/plotting.py OUT` draws a
 sheet of the tuner styles into OUT.pdf and OUT.png, to check them by eye):
 
-- output: save() writes a vector PDF beside a 300 dpi PNG, each atomically;
+- output: save() writes a vector PDF beside a 300 dpi PNG, each atomically; save_all() draws a
+  script's figures on every core (forked workers, the same files);
 - layout: constrained layout, so labels of neighbouring panels never collide; figure widths of
   a journal's single (3.5 in) and double (7.2 in) column;
 - labels: mathtext for symbols (LABELS, gain_label);
@@ -292,6 +293,63 @@ def save(fig, path, formats=FORMATS):
         written.append(f"{base}.{fmt}")
     plt.close(fig)
     return written
+
+
+def workers(jobs):
+    """Processes for `jobs` figures: the cores this process may use (TUNEBENCH_FIGURE_WORKERS
+    overrides, 1 = draw in this process), at most one per figure."""
+    requested = os.environ.get("TUNEBENCH_FIGURE_WORKERS", "")
+    if requested:
+        try:
+            n = int(requested)
+        except ValueError:
+            sys.exit(f"TUNEBENCH_FIGURE_WORKERS = {requested!r}: expected a whole number >= 1")
+        if n < 1:
+            sys.exit(f"TUNEBENCH_FIGURE_WORKERS = {requested!r}: expected a whole number >= 1")
+    else:
+        n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(1, min(n, jobs))
+
+
+_JOBS = []  # save_all's jobs, inherited by its forked workers
+
+
+def _save_job(i):
+    path, make_figure = _JOBS[i]
+    return save(make_figure(), path)
+
+
+def _warm_up():
+    """Loads the fonts and mathtext parser once, so the forked workers inherit them rather than
+    each loading its own."""
+    import io
+
+    fig = plt.figure(figsize=(1, 1))
+    fig.text(0.1, 0.5, r"$k_P\ \theta_1+\theta_2\ \tau_1$ [N·m] 0.1", fontsize=7)
+    for fmt in FORMATS:
+        fig.savefig(io.BytesIO(), format=fmt)
+    plt.close(fig)
+
+
+def save_all(jobs, processes=None):
+    """Draws and saves each (path, make_figure) of `jobs` — make_figure() returns a figure, which
+    save() writes — on `processes` worker processes (default: workers(len(jobs))). The workers
+    are forked, so they share the tables already loaded; each draws whole figures, so the files
+    are those of drawing them one by one. Returns the paths written, in the order of `jobs`."""
+    global _JOBS
+    n = processes or workers(len(jobs))
+    if n <= 1 or len(jobs) <= 1:
+        return [p for path, make_figure in jobs for p in save(make_figure(), path)]
+    import multiprocessing  # only here: a notebook never forks
+
+    _warm_up()
+    _JOBS = list(jobs)
+    try:
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            written = pool.map(_save_job, range(len(_JOBS)), chunksize=1)
+    finally:
+        _JOBS = []
+    return [p for paths in written for p in paths]
 
 
 def _style_sheet(path):

@@ -11,6 +11,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
+#include <unistd.h>
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
@@ -389,7 +390,13 @@ TEST(MergeTest, RunsCsvHasOneColumnPerAxisAndGainsByName) {
 TEST(ReproducePinTest, TheReproductionGivesThePinnedNumbers) {
   ReproduceOptions options;
   options.figures = false;
+  // A cache of its own: computed here (cold), never one from an earlier build.
+  const std::filesystem::path truth =
+      std::filesystem::temp_directory_path() / ("tunebench-reproduce-truth-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(truth);
+  options.truth_dir = truth.string();
   const ReproductionResult r = ComputeReproduction(Config{}, options);
+  std::filesystem::remove_all(truth);
   const nlohmann::json& g = golden::Values();
   const double tol = golden::RelTol();
   golden::ExpectRel(r.setup->lambda.value, g.at("canonical").at("lambda").at("value"), tol, "λ");

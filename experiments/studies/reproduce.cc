@@ -185,12 +185,12 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
   // valid one (its experiments rerun to the same bits), else computed and cached.
   std::string note;
   bool cached = false;
-  r.landscape = CachedLandscape(setup, options.grid_points, kDefaultTruthDir, r.threads,
+  r.landscape = CachedLandscape(setup, options.grid_points, options.truth_dir, r.threads,
                                 /*refresh=*/false, &note, TerminalProgress("landscape"), &cached);
   if (!note.empty()) std::cout << "  " << note << "\n";
   std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {}\n", options.grid_points,
                            options.grid_points,
-                           cached ? fmt::format("from the cache in {}", kDefaultTruthDir)
+                           cached ? fmt::format("from the cache in {}", options.truth_dir)
                                   : fmt::format("computed on {} threads", r.threads));
   r.rho_end = r.runs[0].summary.final_rho;
   GradientCheck(setup, r.rho_end, &r.ift_end, &r.fd_end);

@@ -10,6 +10,7 @@
 #include "experiments/setup/setup.h"
 #include "experiments/studies/compare_controllers.h"
 #include "experiments/studies/landscape.h"
+#include "experiments/suite/truth.h"
 
 namespace tunebench {
 
@@ -19,6 +20,7 @@ struct ReproduceOptions {
   int grid_points = 40;    // landscape grid per axis for the true optimum
   int threads = 0;         // 0: all cores
   bool figures = true;     // run the matplotlib script
+  std::string truth_dir = kDefaultTruthDir;  // the ground-truth cache (experiments/suite/truth.h)
 };
 
 struct IftRun {
