@@ -3,8 +3,9 @@
 // marginal likelihood from a warm start, the default and the random starts) and the acquisition
 // maximisation (candidates + LBFGS polish) — with 10, 50 and 200 observations.
 //
-// The observations are those of a real BoTuner run on a cheap fake runner (J = 0.1 + a rotated
-// quadratic in log ρ, one sample per experiment, microseconds each), so the points cluster
+// The observations are those of a real BoTuner run on the tests' stand-in runner
+// (tests/function_runner.h: J = J* + a rotated quadratic in log ρ with condition 10, one sample
+// per experiment, microseconds each), so the points cluster
 // around the minimum as they do in practice. Each timed iteration proposes from a fresh copy of
 // the optimiser state after n − 1 observations plus the n-th one, so its warm start is the one a
 // run would have; copying is outside the timing.
@@ -24,41 +25,12 @@
 #include <Eigen/Core>
 #include <benchmark/benchmark.h>
 
+#include "tests/function_runner.h"
 #include "tuners/bo/bo_tuner.h"
 #include "tuners/problem.h"
 
 namespace tunebench {
 namespace {
-
-// J(ρ) = 0.1 + ½ uᵀ Q u, u = log ρ − log [30, 2], Q with eigenvalues 1 and 10.
-class CheapRunner final : public ExperimentRunner {
- public:
-  int num_samples() const override { return 1; }
-  int num_outputs() const override { return 1; }
-  double sample_time() const override { return 1.0; }
-  void Run(const ExperimentInput& input, Trace* trace) const override {
-    const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
-    const double u0 = std::log(input.gains[0] / 30.0), u1 = std::log(input.gains[1] / 2.0);
-    const double v0 = c * u0 + s * u1, v1 = -s * u0 + c * u1;
-    trace->Resize(1, 1, 1, 1);
-    trace->sample_time = 1.0;
-    trace->num_samples = 1;
-    trace->num_recorded = 1;
-    trace->status = ExperimentStatus{};
-    trace->status.q = PositionVector::Zero(1);
-    trace->status.qdot = PositionVector::Zero(1);
-    trace->t.setZero();
-    trace->q.setZero();
-    trace->qdot.setZero();
-    trace->tau.setZero();
-    trace->mu1.setZero();
-    trace->mu2.setZero();
-    trace->ydot.setZero();
-    trace->r.setZero();
-    trace->y(0, 0) = std::sqrt(2.0 * (0.1 + 0.5 * (v0 * v0 + 10.0 * v1 * v1)));
-    trace->w(0, 0) = 0.0;
-  }
-};
 
 struct Observations {
   std::vector<Eigen::VectorXd> u;
@@ -82,7 +54,8 @@ const Observations& RunObservations(int n) {
   if (it != cache.end()) return it->second;
   Observations& obs = cache[n];
   const GainBox box = GainBox::PaperDefault();
-  Problem problem(std::make_shared<CheapRunner>(), 1.0, box, n);
+  Problem problem(std::make_shared<testing::FunctionRunner>(testing::LogQuadratic), testing::kLambda,
+                  box, n);
   Collect collect;
   collect.lo = box.SearchLower(true);
   collect.width = box.SearchUpper(true) - collect.lo;
@@ -91,9 +64,7 @@ const Observations& RunObservations(int n) {
   options.budget = n;
   options.seed = 1;
   options.observers = {&collect};
-  GainVector rho0(2);
-  rho0 << 5.0, 0.2;
-  obs.tune_seconds = BoTuner().Tune(problem, rho0, options).wall_seconds;
+  obs.tune_seconds = BoTuner().Tune(problem, testing::kRho0, options).wall_seconds;
   return obs;
 }
 

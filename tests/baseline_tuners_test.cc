@@ -26,16 +26,7 @@
 namespace tunebench {
 namespace {
 
-using testing::FunctionRunner;
-using testing::kEffort;
-using testing::kJStar;
-using testing::kLambda;
-using testing::kRho0;
-using testing::kRhoStar;
-using testing::LogError;
-using testing::Rho;
-const auto Quadratic = testing::LogQuadratic;
-const auto Rosenbrock = testing::LogRosenbrock;
+using namespace testing;  // tests/function_runner.h
 // J(ρ) − J* = LogQuadratic (tests/function_runner.h).
 std::shared_ptr<FunctionRunner> MakeQuadraticRunner() { return std::make_shared<FunctionRunner>(Quadratic); }
 

@@ -268,16 +268,7 @@ TEST(GaussianProcess, JitterRescuesACoincidentDesign) {
 // ---------------------------------------------------------------------------------------------
 // BoTuner on the counted Problem.
 
-using testing::FunctionRunner;
-using testing::kEffort;
-using testing::kJStar;
-using testing::kLambda;
-using testing::kRho0;
-using testing::kRhoStar;
-using testing::LogError;
-using testing::Rho;
-const auto Quadratic = testing::LogQuadratic;
-const auto Rosenbrock = testing::LogRosenbrock;
+using namespace testing;  // tests/function_runner.h
 
 // Counts experiments; remembers the first within `tolerance` of ρ* (in log ρ) and the first
 // whose normalised gap (J − J*)/(J0 − J*) is at most `gap` (J0: the first experiment's, ρ0's).

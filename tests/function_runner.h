@@ -50,6 +50,10 @@ inline double LogRosenbrock(const GainVector& rho) {
   return (1.0 - a) * (1.0 - a) + 100.0 * (b - a * a) * (b - a * a);
 }
 
+// The names the tuner tests use (each says `using namespace testing;`).
+inline constexpr auto Quadratic = LogQuadratic;
+inline constexpr auto Rosenbrock = LogRosenbrock;
+
 // ‖log ρ − log ρ*‖∞: how far (in natural-log units) a result is from the minimum.
 inline double LogError(const GainVector& rho) {
   return (rho.array().log() - kRhoStar.array().log()).abs().maxCoeff();

@@ -32,16 +32,7 @@
 namespace tunebench {
 namespace {
 
-using testing::FunctionRunner;
-using testing::kEffort;
-using testing::kJStar;
-using testing::kLambda;
-using testing::kRho0;
-using testing::kRhoStar;
-using testing::LogError;
-using testing::Rho;
-const auto Quadratic = testing::LogQuadratic;
-const auto Rosenbrock = testing::LogRosenbrock;
+using namespace testing;  // tests/function_runner.h
 
 // Counts experiments and remembers the first one within `tolerance` of ρ* (in log ρ).
 struct Recorder final : ExperimentObserver {

@@ -391,12 +391,12 @@ TEST(ReproducePinTest, TheReproductionGivesThePinnedNumbers) {
   ReproduceOptions options;
   options.figures = false;
   // A cache of its own: computed here (cold), never one from an earlier build.
-  const std::filesystem::path truth =
+  const std::filesystem::path cache =
       std::filesystem::temp_directory_path() / ("tunebench-reproduce-truth-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(truth);
-  options.truth_dir = truth.string();
+  std::filesystem::remove_all(cache);
+  options.truth_dir = cache.string();
   const ReproductionResult r = ComputeReproduction(Config{}, options);
-  std::filesystem::remove_all(truth);
+  std::filesystem::remove_all(cache);
   const nlohmann::json& g = golden::Values();
   const double tol = golden::RelTol();
   golden::ExpectRel(r.setup->lambda.value, g.at("canonical").at("lambda").at("value"), tol, "λ");

@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cstring>
+#include <functional>
 #include <streambuf>
 #include <system_error>
 
@@ -261,6 +262,27 @@ void CheckOutputFile(const std::string& file) {
   CheckOutputDir(resolved.has_parent_path() ? resolved.parent_path().string() : ".");
 }
 
+namespace {
+
+constexpr int kReadStopped = -1;
+
+// Reads fd to its end in 64 KiB chunks, handing each to chunk(data, size), which returns false to
+// stop. Returns 0 at the end, kReadStopped when chunk stopped, or the errno of a failed read.
+int ReadToEnd(int fd, const std::function<bool(const char*, std::size_t)>& chunk) {
+  char buffer[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    if (n == 0) return 0;
+    if (!chunk(buffer, static_cast<std::size_t>(n))) return kReadStopped;
+  }
+}
+
+}  // namespace
+
 bool ReadInputFile(const std::string& path, std::size_t max_bytes, std::string* content,
                    std::string* error) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
@@ -282,25 +304,18 @@ bool ReadInputFile(const std::string& path, std::size_t max_bytes, std::string* 
     return false;
   }
   content->clear();
-  char buffer[1 << 16];
-  for (;;) {
-    const ssize_t n = ::read(fd, buffer, sizeof buffer);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      *error = fmt::format("cannot read '{}': {}", path, ErrnoText(errno));
-      ::close(fd);
-      return false;
-    }
-    if (n == 0) break;
-    if (content->size() + static_cast<std::size_t>(n) > max_bytes) {  // grew while read
-      *error = fmt::format("cannot read '{}': more than the limit of {} bytes", path, max_bytes);
-      ::close(fd);
-      return false;
-    }
-    content->append(buffer, static_cast<std::size_t>(n));
-  }
+  const int failed = ReadToEnd(fd, [&](const char* data, std::size_t n) {
+    if (content->size() + n > max_bytes) return false;  // grew while read
+    content->append(data, n);
+    return true;
+  });
   ::close(fd);
-  return true;
+  if (failed == kReadStopped) {
+    *error = fmt::format("cannot read '{}': more than the limit of {} bytes", path, max_bytes);
+  } else if (failed != 0) {
+    *error = fmt::format("cannot read '{}': {}", path, ErrnoText(failed));
+  }
+  return failed == 0;
 }
 
 namespace {
@@ -334,20 +349,16 @@ bool Fnv1a64HexOfFile(const fs::path& path, std::string* hex, std::uintmax_t* by
   }
   std::uint64_t h = kFnvOffset;
   std::uintmax_t total = 0;
-  char buffer[1 << 16];
-  for (;;) {
-    const ssize_t n = ::read(fd, buffer, sizeof buffer);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      *error = ErrnoText(errno);
-      ::close(fd);
-      return false;
-    }
-    if (n == 0) break;
-    h = Fnv1a64(h, buffer, static_cast<std::size_t>(n));
-    total += static_cast<std::uintmax_t>(n);
-  }
+  const int failed = ReadToEnd(fd, [&](const char* data, std::size_t n) {
+    h = Fnv1a64(h, data, n);
+    total += n;
+    return true;
+  });
   ::close(fd);
+  if (failed != 0) {
+    *error = ErrnoText(failed);
+    return false;
+  }
   *hex = fmt::format("{:016x}", h);
   *bytes = total;
   return true;
