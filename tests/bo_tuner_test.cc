@@ -23,6 +23,7 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "lib/core/random.h"
@@ -563,6 +564,35 @@ TEST(BoTuner, CallbackAndMaxIterationsStop) {
     EXPECT_EQ(s.reason, StopReason::kIterations) << s.message;
     EXPECT_EQ(s.experiments, 10);
   }
+}
+
+// The hyper-parameter schedule: a fit at every observation up to 50, then only when the data have
+// grown by 10 % since the last fit (θ kept in between), with random starts at 50 % growth.
+TEST(BoTuner, HyperparametersAreRefittedOnAGeometricScheduleBeyondFifty) {
+  BoTuner::Options o;
+  BayesianOptimizer bo(o, 2, false, 1);
+  Random rng(4);
+  auto add = [&] {
+    Eigen::VectorXd u(2);
+    u << rng.Uniform(), rng.Uniform();
+    bo.Add(u, 0.1 + (u[0] - 0.4) * (u[0] - 0.4) + 3 * (u[1] - 0.6) * (u[1] - 0.6));
+  };
+  std::vector<int> fitted;  // observation counts at which θ changed
+  Eigen::VectorXd last;
+  for (int n = 1; n <= 90; ++n) {
+    add();
+    if (n < 5) continue;
+    bo.Propose();
+    const Eigen::VectorXd theta = bo.gp().hyperparameters();
+    if (last.size() == 0 || theta != last) fitted.push_back(n);
+    last = theta;
+  }
+  // Beyond 50 only at 55, 61 (≥ 60.5), 68 (≥ 67.1), 75 (random starts: ≥ 1.5 · 50) and 83.
+  const std::vector<int> late(std::find_if(fitted.begin(), fitted.end(), [](int n) { return n > 50; }),
+                              fitted.end());
+  EXPECT_THAT(late, ::testing::ElementsAre(55, 61, 68, 75, 83));
+  // Every fit up to 50 moved θ at least sometimes (the early fits ran).
+  EXPECT_GE(fitted.size() - late.size(), 10u);
 }
 
 // The acquisition's analytic gradient (log EI and LCB) against central differences.

@@ -23,8 +23,13 @@ constexpr int kPolishEvaluations = 100;           // LBFGS evaluations per acqui
 constexpr double kPerturbationScales[] = {0.1, 0.01, 0.001};  // around the incumbent (u units)
 constexpr double kVeryLow = -1e100;  // the acquisition where it is exactly 0 (log EI = −∞)
 constexpr double kTinyJ = 1e-300;    // log J of J = 0
-constexpr int kRestartAllBelow = 50;  // observations: hyper-parameter random starts every fit
-constexpr int kRestartPeriod = 10;    // ... then at every 10th observation
+// The hyper-parameter schedule (Fit): up to kFitEvery observations, a fit with random starts at
+// every one; beyond, a fit when the data have grown by kRefitGrowthPercent since the last fit, with
+// random starts when they have grown by kRestartGrowthPercent since the last random starts.
+// Growths as percentages, compared in integers (1.1 · 50 is not 55 in floating point).
+constexpr int kFitEvery = 50;
+constexpr int kRefitGrowthPercent = 110;
+constexpr int kRestartGrowthPercent = 150;
 
 // log h(z) with h(z) = φ(z) + z Φ(z) (EI = σ h(z)), and the ratios Φ/h and φ/h for the
 // gradient; the Mills-ratio series below z = −10, where both terms of h cancel.
@@ -200,18 +205,27 @@ void BayesianOptimizer::Fit() {
   Eigen::MatrixXd U(dim_, n);
   for (int i = 0; i < n; ++i) U.col(i) = U_[static_cast<std::size_t>(i)];
   const Eigen::VectorXd y = Targets();
-  gp_.SetData(U, y);
-  // Random restarts while the likelihood is still multimodal (few points), then at every 10th
-  // observation; the warm start alone in between (each fit costs O(n³) per evaluation).
-  const bool restarts = n < kRestartAllBelow || n % kRestartPeriod == 0;
-  gp_.FitHyperparameters(rng_, restarts ? options_.hyper_starts : 0);
+  gp_.SetData(U, y);  // factorises K at the current θ
+  // Each likelihood evaluation costs O(n³) (K⁻¹ for the gradient), and a fit takes 10–60 of
+  // them: refitting at every observation made a proposal at n = 300 cost about 0.1–1 s, and the
+  // whole run O(n⁴). While the data are few the likelihood is multimodal and moves with every
+  // point, so fit every time, with random starts; beyond kFitEvery, θ changes slowly, so fit
+  // when the data have grown by 10 % (warm start) or 50 % (random starts too), and keep θ in
+  // between — O(n³ log n) for the run. Random starts draw from rng_; warm starts draw nothing.
+  const bool early = n <= kFitEvery;
+  const bool restarts = early || 100 * n >= kRestartGrowthPercent * last_restart_size_;
+  if (restarts || 100 * n >= kRefitGrowthPercent * last_fit_size_) {
+    gp_.FitHyperparameters(rng_, restarts ? options_.hyper_starts : 0);
+    last_fit_size_ = n;
+    if (restarts) last_restart_size_ = n;
+  }
   fitted_size_ = n;
   incumbent_ = std::numeric_limits<double>::infinity();
   for (int i = 0; i < n; ++i) {
     if (!std::isfinite(J_[static_cast<std::size_t>(i)])) continue;
     if (noisy_) {
-      double mean = 0.0, variance = 0.0;
-      gp_.Predict(U.col(i), &mean, &variance);
+      double mean = 0.0;
+      gp_.Predict(U.col(i), &mean, nullptr);
       incumbent_ = std::min(incumbent_, mean);
     } else {
       incumbent_ = std::min(incumbent_, y[i]);
@@ -228,8 +242,8 @@ int BayesianOptimizer::BestPosteriorIndex() {
   Fit();
   for (int i = 0; i < size(); ++i) {
     if (!std::isfinite(J_[static_cast<std::size_t>(i)])) continue;
-    double mean = 0.0, variance = 0.0;
-    gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, &variance);
+    double mean = 0.0;
+    gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, nullptr);
     if (mean < best_mean) {
       best_mean = mean;
       best = i;
@@ -248,9 +262,9 @@ struct MeanObjective {
 
   double operator()(const double* x, double* grad) {
     const Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(x, dim);
-    double mean = 0.0, variance = 0.0;
+    double mean = 0.0;
     Eigen::VectorXd g;
-    gp->Predict(u, &mean, &variance, grad != nullptr ? &g : nullptr);
+    gp->Predict(u, &mean, nullptr, grad != nullptr ? &g : nullptr);
     if (grad != nullptr) {
       for (int i = 0; i < dim; ++i) grad[i] = std::isfinite(g[i]) ? g[i] : 0.0;
     }
@@ -276,10 +290,7 @@ Eigen::VectorXd BayesianOptimizer::MinimizePosteriorMean() {
   }
   if (starts.empty()) return Eigen::VectorXd();
   Fit();
-  for (auto& [mean, i] : starts) {
-    double variance = 0.0;
-    gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, &variance);
-  }
+  for (auto& [mean, i] : starts) gp_.Predict(U_[static_cast<std::size_t>(i)], &mean, nullptr);
   std::stable_sort(starts.begin(), starts.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   MeanObjective objective;

@@ -18,11 +18,12 @@
 // centring on the maximum instead of the mean took the best point's log ρ error from median
 // 5.9e-3 (worst 3.7e-2) to 1.2e-3 (worst 6.1e-3), and with runs failing for kP > 200 from
 // 3.2e-3 – 2.3e-2 (6–10 failed runs) to 2.6e-4 – 4.7e-3 (4–7 failed runs).
-// Hyper-parameters are refitted before every proposal by maximising the log marginal likelihood
-// (NLopt LD_LBFGS, analytic gradients) from the previous fit (a warm start, which carries the
-// best optimum forward) and hyper_starts seeded random starts (at every fit below 50
-// observations, then at every 10th; the warm start alone in between, since each likelihood
-// evaluation costs O(n³)). The noise variance is learned, floored at noise_floor, when the
+// Hyper-parameters are fitted by maximising the log marginal likelihood (NLopt LD_LBFGS,
+// analytic gradients) from the previous fit (a warm start, which carries the best optimum
+// forward) and hyper_starts seeded random starts: before every proposal up to 50 observations;
+// beyond, when the data have grown by 10 % since the last fit (warm start alone) or by 50 % since
+// the last random starts, θ kept in between — each likelihood evaluation costs O(n³), and
+// refitting at every one of 300 observations took 20 s of a 300-experiment run. The noise variance is learned, floored at noise_floor, when the
 // Problem is noisy (Problem::noisy()); otherwise it is fixed at noiseless_variance, a nugget
 // (both in standardised units).
 //
@@ -178,6 +179,8 @@ class BayesianOptimizer {
   std::vector<Eigen::VectorXd> U_;
   std::vector<double> J_;
   int fitted_size_ = -1;  // observations in the current fit
+  int last_fit_size_ = 0;      // observations when the hyper-parameters were last fitted
+  int last_restart_size_ = 0;  // ... with random starts
   double incumbent_ = 0.0;  // y* of EI
 };
 

@@ -297,11 +297,17 @@ void GaussianProcess::Predict(const Eigen::VectorXd& x, double* mean, double* va
   const Eigen::ArrayXd e = (-kSqrt5 * r).exp();
   const Eigen::VectorXd k = (s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * e).matrix();
   const double mean_z = n > 0 ? k.dot(alpha_) : 0.0;
-  Eigen::VectorXd v = k;
-  if (n > 0) llt_.matrixL().solveInPlace(v);
-  const double var_z = std::max(s2 - v.squaredNorm(), 0.0);
   *mean = y_mean_ + y_scale_ * mean_z;
-  *variance = y_scale_ * y_scale_ * var_z;
+  // The variance needs L⁻¹k, O(n²); the mean alone is O(n).
+  const bool wants_variance = variance != nullptr || variance_gradient != nullptr;
+  Eigen::VectorXd v;
+  double var_z = 0.0;
+  if (wants_variance) {
+    v = k;
+    if (n > 0) llt_.matrixL().solveInPlace(v);
+    var_z = std::max(s2 - v.squaredNorm(), 0.0);
+    if (variance != nullptr) *variance = y_scale_ * y_scale_ * var_z;
+  }
   if (!gradients) return;
   // ∂k(x, X_b)/∂x = −(5/3) s² (1 + √5 r) e^{−√5 r} (x − X_b)/ℓ².
   const Eigen::ArrayXd g = -(5.0 / 3.0) * s2 * (1.0 + kSqrt5 * r) * e;

@@ -84,7 +84,8 @@ class GaussianProcess {
   // filled even when the noise is not learned). −∞ when K cannot be factorised.
   double LogMarginalLikelihood(const Eigen::VectorXd& theta, Eigen::VectorXd* gradient) const;
 
-  // Posterior of the latent f at x (units of y), optionally with gradients in x.
+  // Posterior of the latent f at x (units of y), optionally with gradients in x. variance may be
+  // null: the mean alone costs O(n), the variance O(n²).
   void Predict(const Eigen::VectorXd& x, double* mean, double* variance,
                Eigen::VectorXd* mean_gradient = nullptr,
                Eigen::VectorXd* variance_gradient = nullptr) const;
