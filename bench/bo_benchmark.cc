@@ -1,22 +1,23 @@
 // Time per Bayesian-optimisation iteration outside experiments (tuners/bo/bo_tuner.h): one
-// BayesianOptimizer::Propose() — the GP refit (standardise, hyper-parameters by LBFGS on the log
-// marginal likelihood from a warm start, the default and the random starts) and the acquisition
-// maximisation (candidates + LBFGS polish) — with 10, 50 and 200 observations.
+// BayesianOptimizer::Propose() — the GP's refactorisation, its hyper-parameter fit when the
+// schedule asks for one (LBFGS on the log marginal likelihood from a warm start, plus random
+// starts), and the acquisition maximisation (candidates + LBFGS polish).
 //
 // The observations are those of a real BoTuner run on the tests' stand-in runner
 // (tests/function_runner.h: J = J* + a rotated quadratic in log ρ with condition 10, one sample
-// per experiment, microseconds each), so the points cluster
-// around the minimum as they do in practice. Each timed iteration proposes from a fresh copy of
-// the optimiser state after n − 1 observations plus the n-th one, so its warm start is the one a
-// run would have; copying is outside the timing.
+// per experiment, microseconds each), so the points cluster around the minimum as they do in
+// practice. The optimiser state is built as a run builds it — a proposal after every
+// observation, so the fit schedule and its warm start are a run's — up to n − 1 observations
+// plus the n-th; each timed iteration proposes from a fresh copy of it (copying untimed).
 //
 //   ./build/bench/tunebench_bench --benchmark_filter=BM_Bo
 //
-// Measured (2 cores shared with other jobs, load 5–6, CPU time, range of medians over runs):
-// 10 points 0.46–0.62 ms, 50 points 5.7–7.4 ms, 51 points 3.1–3.5 ms, 200 points 116–148 ms,
-// 201 points 28–32 ms. The restart fits take 58–64 likelihood evaluations, the warm-start-only
-// ones 10–15; each is O(n³) (Cholesky, and K⁻¹ for the gradient), about 2 ms at n = 200. The
-// counter "whole run s" is the wall time of the BoTuner run that produced the n points.
+// The schedule (bo_tuner.cc, Fit): a fit with random starts at every n ≤ 50; beyond, a warm fit
+// when n has grown by 10 % since the last fit and random starts when by 50 % since the last
+// ones. So n = 10 and 50 fit with random starts, 206 with the warm start alone, 255 with random
+// starts, and 51 and 256 keep θ (refactorisation and acquisition only). The counter "LML
+// evaluations" says which; "whole run s" is the wall time of the BoTuner run that produced the
+// points. Measured values are in bench/RESULTS.md.
 #include <cmath>
 #include <map>
 #include <memory>
@@ -77,8 +78,11 @@ void BM_BoIteration(benchmark::State& state) {
   }
   const BoTuner::Options options;
   BayesianOptimizer prototype(options, 2, /*noisy=*/false, 7);
-  for (std::size_t i = 0; i + 1 < obs.u.size(); ++i) prototype.Add(obs.u[i], obs.J[i]);
-  prototype.Propose();  // the fit at n − 1 points: the warm start
+  // As a run: a proposal after each observation once the 5-point design is in.
+  for (std::size_t i = 0; i + 1 < obs.u.size(); ++i) {
+    prototype.Add(obs.u[i], obs.J[i]);
+    if (i + 1 >= 5) prototype.Propose();
+  }
   prototype.Add(obs.u.back(), obs.J.back());
   double evaluations = 0.0;
   for (auto _ : state) {
@@ -87,21 +91,23 @@ void BM_BoIteration(benchmark::State& state) {
     state.ResumeTiming();
     Eigen::VectorXd next = bo.Propose();
     benchmark::DoNotOptimize(next);
-    evaluations += bo.gp().last_fit_evaluations();
+    if (bo.hyperparameter_fits() > prototype.hyperparameter_fits()) {
+      evaluations += bo.gp().last_fit_evaluations();  // 0 when θ was kept
+    }
   }
   state.counters["points"] = n;
   state.counters["whole run s"] = obs.tune_seconds;  // n experiments of BoTuner, wall clock
   state.counters["LML evaluations"] =
       benchmark::Counter(evaluations, benchmark::Counter::kAvgIterations);
 }
-// 10, 50 and 200 observations refit the hyper-parameters with random restarts (every fit below
-// 50, every 10th above); 51 and 201 are the warm-start-only refits in between.
+// 10, 50, 255: a fit with random starts; 206: the warm start alone; 51, 256: θ kept.
 BENCHMARK(BM_BoIteration)
     ->Arg(10)
     ->Arg(50)
     ->Arg(51)
-    ->Arg(200)
-    ->Arg(201)
+    ->Arg(206)
+    ->Arg(255)
+    ->Arg(256)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

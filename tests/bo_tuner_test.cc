@@ -577,22 +577,24 @@ TEST(BoTuner, HyperparametersAreRefittedOnAGeometricScheduleBeyondFifty) {
     u << rng.Uniform(), rng.Uniform();
     bo.Add(u, 0.1 + (u[0] - 0.4) * (u[0] - 0.4) + 3 * (u[1] - 0.6) * (u[1] - 0.6));
   };
-  std::vector<int> fitted;  // observation counts at which θ changed
-  Eigen::VectorXd last;
+  std::vector<int> fitted;  // observation counts at which a fit ran
   for (int n = 1; n <= 90; ++n) {
     add();
     if (n < 5) continue;
-    bo.Propose();
+    const int fits = bo.hyperparameter_fits();
     const Eigen::VectorXd theta = bo.gp().hyperparameters();
-    if (last.size() == 0 || theta != last) fitted.push_back(n);
-    last = theta;
+    bo.Propose();
+    if (bo.hyperparameter_fits() > fits) {
+      fitted.push_back(n);
+    } else {
+      EXPECT_EQ(bo.gp().hyperparameters(), theta) << "θ kept at n = " << n;
+    }
   }
   // Beyond 50 only at 55, 61 (≥ 60.5), 68 (≥ 67.1), 75 (random starts: ≥ 1.5 · 50) and 83.
   const std::vector<int> late(std::find_if(fitted.begin(), fitted.end(), [](int n) { return n > 50; }),
                               fitted.end());
   EXPECT_THAT(late, ::testing::ElementsAre(55, 61, 68, 75, 83));
-  // Every fit up to 50 moved θ at least sometimes (the early fits ran).
-  EXPECT_GE(fitted.size() - late.size(), 10u);
+  EXPECT_EQ(fitted.size() - late.size(), 46u);  // every n from 5 to 50
 }
 
 // The acquisition's analytic gradient (log EI and LCB) against central differences.

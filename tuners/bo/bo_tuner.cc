@@ -218,6 +218,7 @@ void BayesianOptimizer::Fit() {
     gp_.FitHyperparameters(rng_, restarts ? options_.hyper_starts : 0);
     last_fit_size_ = n;
     if (restarts) last_restart_size_ = n;
+    ++hyperparameter_fits_;
   }
   fitted_size_ = n;
   incumbent_ = std::numeric_limits<double>::infinity();

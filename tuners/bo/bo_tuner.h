@@ -160,6 +160,8 @@ class BayesianOptimizer {
   const Eigen::VectorXd& point(int i) const { return U_[static_cast<std::size_t>(i)]; }
 
   const GaussianProcess& gp() const { return gp_; }
+  // How many hyper-parameter fits have run (the schedule in bo_tuner.cc decides when).
+  int hyperparameter_fits() const { return hyperparameter_fits_; }
   // The acquisition (to maximise: log EI, or −(μ − κσ)) at u with its gradient, after
   // Propose() fitted the GP.
   double Acquisition(const Eigen::VectorXd& u, Eigen::VectorXd* gradient) const;
@@ -181,6 +183,7 @@ class BayesianOptimizer {
   int fitted_size_ = -1;  // observations in the current fit
   int last_fit_size_ = 0;      // observations when the hyper-parameters were last fitted
   int last_restart_size_ = 0;  // ... with random starts
+  int hyperparameter_fits_ = 0;
   double incumbent_ = 0.0;  // y* of EI
 };
 
