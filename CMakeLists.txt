@@ -63,4 +63,7 @@ if(TUNEBENCH_BUILD_TESTS)
   # jupyter-nbconvert.
   add_test(NAME notebook
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/notebook_test.sh $<TARGET_FILE:tunebench>)
+  # plotting.save_all: parallel figures are the serial bytes; reuse only while nothing changed.
+  add_test(NAME figures COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/figures_test.py)
+  set_tests_properties(figures PROPERTIES SKIP_RETURN_CODE 77)
 endif()

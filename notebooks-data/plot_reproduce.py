@@ -127,34 +127,49 @@ def landscape_figure(folder):
 
 def main(folder):
     """Draws every figure whose CSVs are in `folder` (reproduce writes all of them,
-    compare-controllers the comparison ones)."""
+    compare-controllers the comparison ones); a figure whose CSVs and scripts are unchanged since
+    it was drawn is kept (plotting.save_all)."""
     out = lambda name: os.path.join(folder, name)
-    names = legends(folder)
-    traces = load_traces(folder)
-    have = lambda *labels: all(label in traces for label in labels)
+    have_file = lambda name: os.path.isfile(out(name))
+    have = lambda *labels: all(have_file(f"trace_{label}.csv") for label in labels)
+    # Loaded only when a figure is to be drawn (prepare), then shared with the workers.
+    names, traces = {}, {}
+
+    def prepare():
+        names.update(legends(folder))
+        traces.update(load_traces(folder))
+
+    inputs = lambda *labels: [out(f"trace_{label}.csv") for label in labels] + (
+        [out("controllers.csv")] if have_file("controllers.csv") else [])
     # The slowest first: the workers then finish together.
     jobs = []
-    if os.path.exists(out("landscape.csv")):
-        jobs.append((out("landscape"), lambda: landscape_figure(folder)))
+    if have_file("landscape.csv"):
+        paths = [out(f) for f in ("iterations_50.csv", "iterations_50_p1.csv", "iterations_50_p0.csv")
+                 if have_file(f)]
+        jobs.append((out("landscape"), lambda: landscape_figure(folder), [out("landscape.csv")] + paths))
     if have("i0", "i8", "arc"):
-        jobs.append((out("fig8_torques"), lambda: torques_figure(traces, names, ["i0", "i8", "arc"])))
+        jobs.append((out("fig8_torques"), lambda: torques_figure(traces, names, ["i0", "i8", "arc"]),
+                     inputs("i0", "i8", "arc")))
     if have("i0", "i8", "i8_nominal_plant"):
         jobs.append((out("fig5_constraint_error"),
-                     lambda: constraint_figure(traces, names, ["i0", "i8", "i8_nominal_plant"])))
+                     lambda: constraint_figure(traces, names, ["i0", "i8", "i8_nominal_plant"]),
+                     inputs("i0", "i8", "i8_nominal_plant")))
     if have("i8", "arc"):
-        comparison = {**names, "i8": "robust, " + names["i8"]}
         jobs.append((out("fig7_constraint_comparison"),
-                     lambda: constraint_figure(traces, comparison, ["i8", "arc"])))
+                     lambda: constraint_figure(traces, {**names, "i8": "robust, " + names["i8"]},
+                                               ["i8", "arc"]),
+                     inputs("i8", "arc")))
     for n in (8, 50):
-        if os.path.exists(out(f"iterations_{n}.csv")):
-            table = pd.read_csv(out(f"iterations_{n}.csv"))
+        name = f"iterations_{n}.csv"
+        if have_file(name):
             jobs.append((out(f"fig{4 if n == 8 else 6}_iterations_{n}"),
-                         lambda table=table: iterations_figure(table)))
-    plotting.save_all(jobs)
+                         lambda name=name: iterations_figure(pd.read_csv(out(name))), [out(name)]))
+    plotting.save_all(jobs, prepare=prepare)
     if have("i0", "i8", "arc"):
         for old in OLD_FIGURES:
             if os.path.exists(out(old)):
                 os.remove(out(old))
+
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:

@@ -313,10 +313,13 @@ def workers(jobs):
 
 _JOBS = []  # save_all's jobs, inherited by its forked workers
 
+STAMP = ".figures.json"  # what save_all drew from: lets it reuse figures whose inputs are unchanged
+_STAMP_VERSION = 1
+
 
 def _save_job(i):
-    path, make_figure = _JOBS[i]
-    return save(make_figure(), path)
+    job = _JOBS[i]
+    return save(job[1](), job[0])
 
 
 def _warm_up():
@@ -331,25 +334,146 @@ def _warm_up():
     plt.close(fig)
 
 
-def save_all(jobs, processes=None):
-    """Draws and saves each (path, make_figure) of `jobs` — make_figure() returns a figure, which
-    save() writes — on `processes` worker processes (default: workers(len(jobs))). The workers
-    are forked, so they share the tables already loaded; each draws whole figures, so the files
-    are those of drawing them one by one. Returns the paths written, in the order of `jobs`."""
-    global _JOBS
-    n = processes or workers(len(jobs))
-    if n <= 1 or len(jobs) <= 1:
-        return [p for path, make_figure in jobs for p in save(make_figure(), path)]
-    import multiprocessing  # only here: a notebook never forks
+def _sha256(paths, extra=b""):
+    import hashlib
 
-    _warm_up()
-    _JOBS = list(jobs)
+    h = hashlib.sha256(extra)
+    for path in paths:
+        h.update(os.path.basename(path).encode() + b"\0")
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _fingerprint(job):
+    """What a figure is drawn from: its input files, every script of this folder (a restyle
+    redraws) and matplotlib's version."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    scripts = sorted(os.path.join(here, f) for f in os.listdir(here) if f.endswith(".py"))
+    base = os.path.basename(job[0]).encode()
+    return _sha256(list(scripts) + list(job[2]), base + b"\0" + matplotlib.__version__.encode())
+
+
+def _read_stamp(path):
+    """The stamp's figures entries, or {} (with a note naming the file) when it cannot be used."""
+    import json
+
+    if not os.path.lexists(path):
+        return {}
     try:
-        with multiprocessing.get_context("fork").Pool(n) as pool:
-            written = pool.map(_save_job, range(len(_JOBS)), chunksize=1)
-    finally:
-        _JOBS = []
-    return [p for paths in written for p in paths]
+        if not os.path.isfile(path) or os.path.islink(path):
+            raise ValueError("not a regular file")
+        with open(path, encoding="utf-8") as f:
+            stamp = json.load(f)
+        if not isinstance(stamp, dict) or stamp.get("version") != _STAMP_VERSION:
+            raise ValueError(f"expected an object with version {_STAMP_VERSION}")
+        figures = stamp.get("figures")
+        if not isinstance(figures, dict) or not all(
+                isinstance(e, dict) and isinstance(e.get("fingerprint"), str)
+                and isinstance(e.get("files"), dict)
+                and all(isinstance(k, str) and isinstance(v, str) for k, v in e["files"].items())
+                for e in figures.values()):
+            raise ValueError("expected figures: {name: {fingerprint, files}}")
+        return figures
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        print(f"plotting: ignoring {path} ({e}); drawing every figure", file=sys.stderr)
+        return {}
+
+
+def _unchanged(job, entry, fingerprint):
+    """The figure's files are those drawn last time from the same inputs and scripts."""
+    if entry is None or entry["fingerprint"] != fingerprint:
+        return False
+    base = os.path.basename(job[0])
+    folder = os.path.dirname(job[0]) or "."
+    for fmt in FORMATS:
+        name = f"{base}.{fmt}"
+        path = os.path.join(folder, name)
+        if name not in entry["files"] or not os.path.isfile(path) or os.path.islink(path):
+            return False
+        if _sha256([path]) != entry["files"][name]:
+            return False
+    return True
+
+
+def _write_stamp(path, figures):
+    import json
+
+    folder = os.path.dirname(path) or "."
+    fd, tmp = tempfile.mkstemp(suffix=".json", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump({"version": _STAMP_VERSION, "figures": figures}, f, indent=1, sort_keys=True)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def save_all(jobs, processes=None, prepare=None):
+    """Draws and saves each job of `jobs` — (path, make_figure) or (path, make_figure, inputs):
+    make_figure() returns a figure, which save() writes.
+
+    A job that names its input files is skipped when its figure files are the ones drawn last
+    time from the same inputs, the same scripts and the same matplotlib (recorded in STAMP beside
+    them; TUNEBENCH_REDRAW=1 redraws anyway). `prepare()`, when given, runs once before the first
+    figure that is drawn (loading the tables, say). The figures are drawn on `processes` worker
+    processes (default: workers(number to draw)), forked so they share what prepare loaded; each
+    draws whole figures, so the files are those of drawing them one by one. Returns the paths
+    written."""
+    global _JOBS
+    jobs = [tuple(job) + ((),) * (3 - len(job)) for job in jobs]
+    redraw = os.environ.get("TUNEBENCH_REDRAW", "") not in ("", "0")
+    by_folder = {}
+    for job in jobs:
+        by_folder.setdefault(os.path.dirname(job[0]) or ".", []).append(job)
+    stamps = {folder: ({} if redraw else _read_stamp(os.path.join(folder, STAMP)))
+              for folder in by_folder}
+    fingerprints = {job[0]: _fingerprint(job) for job in jobs if job[2]}
+    todo = [job for job in jobs
+            if not job[2] or not _unchanged(job, stamps[os.path.dirname(job[0]) or "."].get(
+                os.path.basename(job[0])), fingerprints[job[0]])]
+    if len(todo) < len(jobs):
+        print(f"  figures: {len(jobs) - len(todo)} unchanged (same inputs and scripts), "
+              f"{len(todo)} to draw", flush=True)
+    written = []
+    if todo:
+        if prepare is not None:
+            prepare()
+        n = processes or workers(len(todo))
+        if n <= 1 or len(todo) <= 1:
+            written = [p for job in todo for p in save(job[1](), job[0])]
+        else:
+            import multiprocessing  # only here: a notebook never forks
+
+            _warm_up()
+            _JOBS = todo
+            try:
+                with multiprocessing.get_context("fork").Pool(n) as pool:
+                    written = [p for paths in pool.map(_save_job, range(len(todo)), chunksize=1)
+                               for p in paths]
+            finally:
+                _JOBS = []
+    for folder, folder_jobs in by_folder.items():
+        stamped = [job for job in folder_jobs if job[2]]
+        if not stamped or not any(job in todo for job in stamped):
+            continue
+        figures = dict(stamps[folder])
+        for job in stamped:
+            base = os.path.basename(job[0])
+            figures[base] = {"fingerprint": fingerprints[job[0]],
+                             "files": {f"{base}.{fmt}": _sha256([f"{job[0]}.{fmt}"])
+                                       for fmt in FORMATS}}
+        try:
+            _write_stamp(os.path.join(folder, STAMP), figures)
+        except OSError as e:  # the figures stand; they are only drawn again next time
+            print(f"plotting: cannot record {os.path.join(folder, STAMP)} ({e}); the figures "
+                  f"will be drawn again next time", file=sys.stderr)
+    return written
 
 
 def _style_sheet(path):
