@@ -437,14 +437,19 @@ def save_all(jobs, processes=None, prepare=None):
     todo = [job for job in jobs
             if not job[2] or not _unchanged(job, stamps[os.path.dirname(job[0]) or "."].get(
                 os.path.basename(job[0])), fingerprints[job[0]])]
-    if len(todo) < len(jobs):
-        print(f"  figures: {len(jobs) - len(todo)} unchanged (same inputs and scripts), "
-              f"{len(todo)} to draw", flush=True)
+    kept = len(jobs) - len(todo)
+    n = processes or workers(len(todo))
+    if not todo and kept:
+        print(f"  figures: all {kept} unchanged since drawn (same inputs and scripts; "
+              f"TUNEBENCH_REDRAW=1 redraws)", flush=True)
+    elif len(todo) > 1 or kept:
+        print(f"  figures: drawing {len(todo)} on {min(n, len(todo))} "
+              f"process{'es' if min(n, len(todo)) > 1 else ''}"
+              + (f", {kept} unchanged" if kept else ""), flush=True)
     written = []
     if todo:
         if prepare is not None:
             prepare()
-        n = processes or workers(len(todo))
         if n <= 1 or len(todo) <= 1:
             written = [p for job in todo for p in save(job[1](), job[0])]
         else:
