@@ -1,6 +1,7 @@
 // Recommendations (Problem::Recommend), the IFT variants and the noise-aware baselines.
 #include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -49,15 +50,21 @@ TEST(RecommendTest, ProjectsOntoTheBoxTellsObserversAndDefaultsToTheBestMeasured
   EXPECT_THROW(problem.Recommend(GainVector::Ones(3)), std::invalid_argument);
 }
 
-TEST(RecommendTest, IftRecommendsItsIterateAndTheSummaryCarriesIt) {
+// `tuner` on the paper's problem from ρ0 within `budget` experiments, `watcher` observing.
+TuneSummary TuneWatched(const std::string& tuner, int budget, int max_iterations, Watcher* watcher) {
   const Config config;
   const StudySetup setup = BuildSetup(config);
-  Problem problem = setup.MakeProblem(100);
-  Watcher watcher;
+  Problem problem = setup.MakeProblem(budget);
   TuneOptions options;
-  options.max_iterations = 3;
-  options.observers = {&watcher};
-  const TuneSummary s = TunerRegistry::Global().Create("ift", config)->Tune(problem, setup.gains.initial, options);
+  options.budget = budget;
+  options.max_iterations = max_iterations;
+  options.observers = {watcher};
+  return TunerRegistry::Global().Create(tuner, config)->Tune(problem, setup.gains.initial, options);
+}
+
+TEST(RecommendTest, IftRecommendsItsIterateAndTheSummaryCarriesIt) {
+  Watcher watcher;
+  const TuneSummary s = TuneWatched("ift", 100, 3, &watcher);
   ASSERT_EQ(s.trace.size(), 4u) << s.message;
   // ρ0 and each update: the iterate at every iteration is recommended before it is measured.
   ASSERT_EQ(watcher.recommendations.size(), 4u);
@@ -66,15 +73,8 @@ TEST(RecommendTest, IftRecommendsItsIterateAndTheSummaryCarriesIt) {
 }
 
 TEST(RecommendTest, NloptRecommendsItsIncumbent) {
-  const Config config;
-  const StudySetup setup = BuildSetup(config);
-  Problem problem = setup.MakeProblem(12);
   Watcher watcher;
-  TuneOptions options;
-  options.budget = 12;
-  options.observers = {&watcher};
-  const TuneSummary s =
-      TunerRegistry::Global().Create("nlopt-ln_bobyqa", config)->Tune(problem, setup.gains.initial, options);
+  const TuneSummary s = TuneWatched("nlopt-ln_bobyqa", 12, TuneOptions::kTunerDefault, &watcher);
   EXPECT_TRUE(watcher.recommendations.empty());
   EXPECT_EQ(s.recommended_rho, s.best_rho);
 }
