@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
+#include <iostream>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -45,6 +47,10 @@ ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet) {
     ::posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
     ::posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
   }
+  // What this process has printed comes before what the child prints (stdout is a pipe, say).
+  std::cout.flush();
+  std::cerr.flush();
+  std::fflush(nullptr);
   pid_t pid = 0;
   const int rc = argv[0].find('/') == std::string::npos
                      ? ::posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), environ)
