@@ -281,6 +281,30 @@ double MeanThunk(unsigned /*n*/, const double* x, double* grad, void* data) {
   return (*static_cast<MeanObjective*>(data))(x, grad);
 }
 
+// Minimises `objective` (an NLopt callback on `data`) by L-BFGS in the unit box from each start in
+// turn, at most kPolishEvaluations evaluations each. The objective keeps the best point it has
+// seen, so a roundoff-limited stop or a failed line search loses nothing.
+void PolishInUnitBox(int dim, nlopt::func objective, void* data,
+                     const std::vector<const Eigen::VectorXd*>& starts) {
+  if (starts.empty()) return;
+  nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(dim));
+  opt.set_lower_bounds(std::vector<double>(static_cast<std::size_t>(dim), 0.0));
+  opt.set_upper_bounds(std::vector<double>(static_cast<std::size_t>(dim), 1.0));
+  opt.set_min_objective(objective, data);
+  opt.set_maxeval(kPolishEvaluations);
+  opt.set_ftol_rel(1e-12);
+  opt.set_xtol_rel(1e-10);
+  for (const Eigen::VectorXd* start : starts) {
+    std::vector<double> x(start->data(), start->data() + dim);
+    double f = 0.0;
+    try {
+      opt.optimize(x, f);
+    } catch (const std::exception&) {
+      // Roundoff-limited or a failed line search: the best point seen is kept.
+    }
+  }
+}
+
 }  // namespace
 
 Eigen::VectorXd BayesianOptimizer::MinimizePosteriorMean() {
@@ -299,23 +323,11 @@ Eigen::VectorXd BayesianOptimizer::MinimizePosteriorMean() {
   objective.dim = dim_;
   objective.best_value = starts[0].first;
   objective.best_u = U_[static_cast<std::size_t>(starts[0].second)];
-  nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(dim_));
-  opt.set_lower_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 0.0));
-  opt.set_upper_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 1.0));
-  opt.set_min_objective(MeanThunk, &objective);
-  opt.set_maxeval(kPolishEvaluations);
-  opt.set_ftol_rel(1e-12);
-  opt.set_xtol_rel(1e-10);
+  std::vector<const Eigen::VectorXd*> polish_starts;
   for (std::size_t s = 0; s < std::min<std::size_t>(3, starts.size()); ++s) {
-    const Eigen::VectorXd& start = U_[static_cast<std::size_t>(starts[s].second)];
-    std::vector<double> x(start.data(), start.data() + dim_);
-    double f = 0.0;
-    try {
-      opt.optimize(x, f);
-    } catch (const std::exception&) {
-      // Roundoff-limited or a failed line search: the best point seen is kept.
-    }
+    polish_starts.push_back(&U_[static_cast<std::size_t>(starts[s].second)]);
   }
+  PolishInUnitBox(dim_, MeanThunk, &objective, polish_starts);
   return objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
 }
 
@@ -423,26 +435,10 @@ Eigen::VectorXd BayesianOptimizer::Propose() {
   objective.dim = dim_;
   objective.best_value = value[order[0]];
   objective.best_u = candidates[order[0]];
-  if (options_.acquisition_starts > 0) {
-    nlopt::opt opt(nlopt::LD_LBFGS, static_cast<unsigned>(dim_));
-    opt.set_lower_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 0.0));
-    opt.set_upper_bounds(std::vector<double>(static_cast<std::size_t>(dim_), 1.0));
-    opt.set_min_objective(PolishThunk, &objective);
-    opt.set_maxeval(kPolishEvaluations);
-    opt.set_ftol_rel(1e-12);
-    opt.set_xtol_rel(1e-10);
-    const int starts = std::min<int>(options_.acquisition_starts, static_cast<int>(order.size()));
-    for (int s = 0; s < starts; ++s) {
-      const Eigen::VectorXd& start = candidates[order[static_cast<std::size_t>(s)]];
-      std::vector<double> x(start.data(), start.data() + dim_);
-      double f = 0.0;
-      try {
-        opt.optimize(x, f);
-      } catch (const std::exception&) {
-        // Roundoff-limited or a failed line search: the best point seen is kept.
-      }
-    }
-  }
+  std::vector<const Eigen::VectorXd*> polish_starts;
+  const int starts = std::min<int>(options_.acquisition_starts, static_cast<int>(order.size()));
+  for (int s = 0; s < starts; ++s) polish_starts.push_back(&candidates[order[static_cast<std::size_t>(s)]]);
+  PolishInUnitBox(dim_, PolishThunk, &objective, polish_starts);
   Eigen::VectorXd next = objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
 
   // Noise-free, a repeat of an observed point teaches nothing: take the best candidate that is
