@@ -266,6 +266,63 @@ TEST(GaussianProcess, JitterRescuesACoincidentDesign) {
   EXPECT_GE(v, 0.0);
 }
 
+// Appending observations at an unchanged θ borders the Cholesky factor (O(n²) a point) instead
+// of refactorising: the posterior must be the fresh factorisation's to rounding, and a point
+// that makes a pivot fail (a repeat of an observation under a tiny nugget) must fall back to
+// the full factorisation, which adds jitter.
+TEST(GaussianProcess, AppendedObservationsGiveTheFreshFactorisationsPosterior) {
+  GaussianProcess::Options o;
+  o.learn_noise = false;
+  o.noise_variance = 1e-8;
+  Random rng(StreamSeed(5, 0));
+  Eigen::MatrixXd X(2, 40);
+  Eigen::VectorXd y(40);
+  for (int i = 0; i < 40; ++i) {
+    X(0, i) = rng.Uniform();
+    X(1, i) = rng.Uniform();
+    y[i] = std::sin(3.0 * X(0, i)) + X(1, i) * X(1, i);
+  }
+  const Eigen::VectorXd theta = Theta({0.2, 0.4}, 1.5, 1e-8);
+  GaussianProcess grown(2, o);
+  grown.SetData(X.leftCols(10), y.head(10));
+  grown.SetHyperparameters(theta);
+  for (int n = 11; n <= 40; n += 3) grown.SetData(X.leftCols(n), y.head(n));  // 1–3 at a time
+  grown.SetData(X, y);
+  EXPECT_EQ(grown.factorizations(), 2);  // the first SetData and SetHyperparameters only
+  GaussianProcess fresh(2, o);
+  fresh.SetData(X, y);
+  fresh.SetHyperparameters(theta);
+  Eigen::MatrixXd U(2, 50);
+  for (int c = 0; c < 50; ++c) U.col(c) << rng.Uniform(), rng.Uniform();
+  Eigen::VectorXd m1, v1, m2, v2;
+  grown.PredictBatch(U, &m1, &v1);
+  fresh.PredictBatch(U, &m2, &v2);
+  const double scale = fresh.output_scale() * fresh.output_scale() * 1.5;
+  for (int c = 0; c < 50; ++c) {
+    EXPECT_NEAR(m1[c], m2[c], 1e-9 * fresh.output_scale()) << c;
+    EXPECT_NEAR(v1[c], v2[c], 1e-9 * scale) << c;
+  }
+  EXPECT_EQ(grown.jitter(), 0.0);
+
+  // A repeated point: the bordered pivot is σ² ≈ 1e-8 · s² minus rounding — under a nugget of
+  // 1e-14 it fails the pivot test and the full factorisation adds jitter.
+  o.noise_variance = 1e-14;
+  GaussianProcess repeated(2, o);
+  repeated.SetData(X.leftCols(5), y.head(5));
+  repeated.SetHyperparameters(Theta({0.2, 0.4}, 1.5, 1e-14));
+  ASSERT_EQ(repeated.jitter(), 0.0);
+  Eigen::MatrixXd X6(2, 6);
+  X6 << X.leftCols(5), X.col(2);
+  Eigen::VectorXd y6(6);
+  y6 << y.head(5), y[2];
+  repeated.SetData(X6, y6);
+  EXPECT_EQ(repeated.factorizations(), 3);
+  EXPECT_GT(repeated.jitter(), 0.0);
+  double m = 0.0, v = 0.0;
+  repeated.Predict(X.col(2), &m, &v);
+  EXPECT_NEAR(m, y[2], 1e-3);
+}
+
 // ---------------------------------------------------------------------------------------------
 // BoTuner on the counted Problem.
 

@@ -113,6 +113,11 @@ void GaussianProcess::SetData(const Eigen::MatrixXd& X, const Eigen::VectorXd& y
   if (!X.allFinite() || !y.allFinite()) {
     throw std::invalid_argument("GaussianProcess::SetData: non-finite data");
   }
+  // New observations appended to the old ones at an unchanged θ: the factor grows by bordering,
+  // O(n²) per point, instead of a new O(n³) factorisation.
+  const int old_n = static_cast<int>(X_.cols());
+  const bool extends = factorized_ && old_n > 0 && X.cols() > old_n &&
+                       X.leftCols(old_n) == X_;
   X_ = X;
   y_ = y;
   const int n = size();
@@ -132,7 +137,38 @@ void GaussianProcess::SetData(const Eigen::MatrixXd& X, const Eigen::VectorXd& y
     }
   }
   z_ = (y.array() - y_mean_) / y_scale_;
-  Refactorize();
+  if (extends && ExtendFactor(old_n)) {
+    alpha_ = L_.triangularView<Eigen::Lower>().solve(z_);
+    L_.transpose().triangularView<Eigen::Upper>().solveInPlace(alpha_);
+  } else {
+    Refactorize();
+  }
+}
+
+bool GaussianProcess::ExtendFactor(int old_n) {
+  const int n = size();
+  const Eigen::ArrayXd inv_ell2 = (-2.0 * theta_.head(dim_)).array().exp();
+  const double s2 = std::exp(theta_[dim_]);
+  const double diagonal = s2 + std::exp(theta_[dim_ + 1]) + jitter_;  // as Factorize's
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
+  L.topLeftCorner(old_n, old_n) = L_;
+  for (int i = old_n; i < n; ++i) {
+    // k(x_i, x_b), b < i, entry by entry as KernelMatrices computes it.
+    Eigen::ArrayXd r2 = Eigen::ArrayXd::Zero(i);
+    for (int d = 0; d < dim_; ++d) {
+      r2 += sqdist_[static_cast<std::size_t>(d)].row(i).head(i).transpose() * inv_ell2[d];
+    }
+    const Eigen::ArrayXd r = r2.sqrt();
+    Eigen::VectorXd l = (s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * (-kSqrt5 * r).exp()).matrix();
+    L.topLeftCorner(i, i).triangularView<Eigen::Lower>().solveInPlace(l);
+    const double pivot = diagonal - l.squaredNorm();
+    // Factorize's acceptance test; below it, a full factorisation chooses the jitter again.
+    if (!(pivot > kMinPivot * s2)) return false;
+    L.row(i).head(i) = l.transpose();
+    L(i, i) = std::sqrt(pivot);
+  }
+  L_ = std::move(L);
+  return true;
 }
 
 void GaussianProcess::SetHyperparameters(const Eigen::VectorXd& theta) {
@@ -193,15 +229,17 @@ bool GaussianProcess::Factorize(const Eigen::MatrixXd& K, const Eigen::VectorXd&
 }
 
 void GaussianProcess::Refactorize() {
+  ++factorizations_;
   KernelMatrices(theta_, &ws_.K, nullptr);
-  factorized_ = Factorize(ws_.K, theta_, &llt_, &jitter_);
+  factorized_ = Factorize(ws_.K, theta_, &ws_.llt, &jitter_);
   if (!factorized_) {
     throw std::runtime_error(fmt::format(
         "GaussianProcess: the {} × {} kernel matrix is not positive definite even with jitter "
         "{:.1e} · s²",
         size(), size(), kLastJitter));
   }
-  alpha_ = llt_.solve(z_);
+  L_ = ws_.llt.matrixL();
+  alpha_ = ws_.llt.solve(z_);
 }
 
 double GaussianProcess::LogMarginalLikelihood(const Eigen::VectorXd& theta,
@@ -304,7 +342,7 @@ void GaussianProcess::Predict(const Eigen::VectorXd& x, double* mean, double* va
   double var_z = 0.0;
   if (wants_variance) {
     v = k;
-    if (n > 0) llt_.matrixL().solveInPlace(v);
+    if (n > 0) L_.triangularView<Eigen::Lower>().solveInPlace(v);
     var_z = std::max(s2 - v.squaredNorm(), 0.0);
     if (variance != nullptr) *variance = y_scale_ * y_scale_ * var_z;
   }
@@ -318,7 +356,7 @@ void GaussianProcess::Predict(const Eigen::VectorXd& x, double* mean, double* va
   }
   if (variance_gradient != nullptr) {
     if (n > 0 && var_z > 0) {
-      llt_.matrixU().solveInPlace(v);  // K⁻¹ k
+      L_.transpose().triangularView<Eigen::Upper>().solveInPlace(v);  // K⁻¹ k
       *variance_gradient = -2.0 * y_scale_ * y_scale_ * (dk * v);
     } else {
       variance_gradient->setZero(dim_);
@@ -356,7 +394,7 @@ void GaussianProcess::PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* me
     Ks.array() = r2.sqrt();  // r
     Ks.array() = s2 * (1.0 + kSqrt5 * Ks.array() + (5.0 / 3.0) * r2) * (-kSqrt5 * Ks.array()).exp();
     mean->segment(c0, b) = (y_mean_ + y_scale_ * (Ks.transpose() * alpha_).array()).matrix();
-    llt_.matrixL().solveInPlace(Ks);
+    L_.triangularView<Eigen::Lower>().solveInPlace(Ks);
     variance->segment(c0, b) =
         (y_scale_ * y_scale_ * (s2 - Ks.colwise().squaredNorm().transpose().array()).max(0.0))
             .matrix();

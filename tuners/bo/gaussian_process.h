@@ -23,7 +23,10 @@
 // When !learn_noise, σ² stays at Options::noise_variance (for a noise-free simulation: a
 // nugget). K is factorised by Cholesky; if that fails or leaves a pivot L_ii² below 1e-12 · s²
 // (coincident points with a tiny nugget), jitter (1e-10 · s², ×10 per try, up to 1e-2 · s²) is
-// added to the diagonal and the amount is kept (jitter()).
+// added to the diagonal and the amount is kept (jitter()). SetData with the old points first and
+// new ones after, at an unchanged θ (BO between hyper-parameter fits), borders the factor
+// instead: O(n²) per new point rather than O(n³), the same posterior to rounding; a new pivot
+// that fails the test above falls back to the full factorisation.
 //
 // Predictions are of the latent f (no σ²) in the units of y: mean c + s_y k*ᵀ α, variance
 // s_y² (s² − k*ᵀ K⁻¹ k*) clamped at 0, with their gradients in x for the acquisition's optimiser.
@@ -97,6 +100,9 @@ class GaussianProcess {
   double output_scale() const { return y_scale_; }
   double jitter() const { return jitter_; }  // added to K's diagonal in the current factor
   int last_fit_evaluations() const { return last_fit_evaluations_; }  // LML evaluations
+  // O(n³) factorisations of K so far (SetData, SetHyperparameters); appended observations at
+  // the same θ border the factor instead, O(n²) a point.
+  int factorizations() const { return factorizations_; }
 
   // (1 + √5 r + 5r²/3) exp(−√5 r).
   static double Matern52(double r);
@@ -109,6 +115,9 @@ class GaussianProcess {
   // K_f = k(X, X) at θ (no noise) and, when G is given, the common factor of ∂K_f/∂log ℓ_i.
   void KernelMatrices(const Eigen::VectorXd& theta, Eigen::MatrixXd* K, Eigen::ArrayXXd* G) const;
   void Refactorize();
+  // Borders the factor of the first old_n observations with the others (θ and jitter kept);
+  // false, leaving L_ alone, when a pivot fails Factorize's test.
+  bool ExtendFactor(int old_n);
 
   int dim_;
   Options options_;
@@ -117,12 +126,13 @@ class GaussianProcess {
   Eigen::VectorXd y_, z_;
   double y_mean_ = 0.0, y_scale_ = 1.0;
   Eigen::VectorXd theta_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::MatrixXd L_;  // lower Cholesky factor of K_f + (σ² + jitter) I at θ
   Eigen::VectorXd alpha_;
   double jitter_ = 0.0;
   bool factorized_ = false;
   bool fitted_ = false;  // FitHyperparameters has run (θ is a warm start)
   int last_fit_evaluations_ = 0;
+  int factorizations_ = 0;
   // Reused n × n buffers of the likelihood and factorisation (one GP is used by one thread).
   struct Workspace {
     Eigen::ArrayXXd r2, r, e, G;
