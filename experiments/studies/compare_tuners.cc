@@ -8,7 +8,9 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <string>
 #include <thread>
+#include <unordered_map>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -91,17 +93,20 @@ class GradingRunner final : public ExperimentRunner {
 // After every experiment: the best noise-free J of the evaluated points (COCO's record) and the
 // noise-free J of the recommendation — the point the tuner would hand over (Problem::Recommend:
 // IFT's iterate, CMA-ES's mean, BO's posterior-mean minimiser, ...), or its best measured point
-// when it never recommends (Nevergrad's grading). A recommendation is graded lazily: when the
-// next experiment runs at it, that experiment's noise-free J is used; otherwise one uncounted
-// noise-free run grades it (Finish() does so for the last one).
+// when it never recommends (Nevergrad's grading). A recommendation is graded lazily, after the
+// next experiment: at gains an un-injected experiment of the run has already used (that one
+// included; Ceres's and IFT's iterates mostly are), by that experiment's noise-free J — the
+// clean simulation is deterministic, so these are the bits a new run would give; otherwise by
+// one uncounted noise-free run, remembered too (Finish() grades the last one).
 class Recorder final : public ExperimentObserver {
  public:
   Recorder(const GradingRunner& runner, const StudySetup& setup) : runner_(runner), setup_(setup) {}
   void OnExperiment(const ExperimentRecord& r) override {
     const double clean = runner_.last_clean_J();
+    if (!r.injected) graded_.emplace(Key(r.rho), clean);
     best_clean_ = std::min(best_clean_, clean);
     if (pending_) {
-      recommended_clean_ = !r.injected && r.rho == recommended_ ? clean : setup_.CleanJ(recommended_);
+      recommended_clean_ = Grade(recommended_);
       pending_ = false;
     } else if (!explicit_ && !r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
       best_measured_ = r.J;
@@ -120,7 +125,7 @@ class Recorder final : public ExperimentObserver {
   // Grades a recommendation made after the last experiment (as of that experiment).
   void Finish() {
     if (!pending_ || recommended.empty()) return;
-    recommended_clean_ = setup_.CleanJ(recommended_);
+    recommended_clean_ = Grade(recommended_);
     recommended.back() = recommended_clean_;
     pending_ = false;
   }
@@ -128,8 +133,22 @@ class Recorder final : public ExperimentObserver {
   GainVector recommended_;
 
  private:
+  // The gains' bits: equal keys, equal inputs to the deterministic clean simulation.
+  static std::string Key(const GainVector& rho) {
+    return std::string(reinterpret_cast<const char*>(rho.data()),
+                       static_cast<std::size_t>(rho.size()) * sizeof(double));
+  }
+  double Grade(const GainVector& rho) {
+    const auto [it, inserted] = graded_.try_emplace(Key(rho), 0.0);
+    if (inserted) it->second = setup_.CleanJ(rho);
+    return it->second;
+  }
+
   const GradingRunner& runner_;
   const StudySetup& setup_;
+  // Noise-free J by gains, of the run's experiments and graded recommendations (≤ budget +
+  // recommendations entries).
+  std::unordered_map<std::string, double> graded_;
   double best_clean_ = kInf, best_measured_ = kInf, recommended_clean_ = kInf;
   bool explicit_ = false, pending_ = false;
 };
