@@ -55,6 +55,33 @@ double FitThunk(unsigned /*n*/, const double* x, double* grad, void* data) {
   return (*static_cast<FitObjective*>(data))(x, grad);
 }
 
+// K⁻¹ = L⁻ᵀ L⁻¹ from the lower Cholesky factor in the lower triangle of `factor`, with the
+// triangles exploited: 2n³/3 flops, against 2n³ for solving K X = I (which took most of a
+// likelihood gradient). L⁻¹ by block columns, each a triangular solve of the part of L below
+// its diagonal block; K⁻¹'s lower triangle as a sum over L⁻¹'s block rows of symmetric rank-b
+// updates (block row r is zero right of its diagonal block); then the upper triangle copied.
+void InverseFromCholesky(const Eigen::MatrixXd& factor, Eigen::MatrixXd* Linv,
+                         Eigen::MatrixXd* inverse) {
+  constexpr Eigen::Index kBlock = 32;
+  const Eigen::Index n = factor.rows();
+  Linv->setZero(n, n);
+  for (Eigen::Index j = 0; j < n; j += kBlock) {
+    const Eigen::Index b = std::min(kBlock, n - j);
+    auto panel = Linv->block(j, j, n - j, b);
+    panel.topRows(b).setIdentity();
+    factor.bottomRightCorner(n - j, n - j).triangularView<Eigen::Lower>().solveInPlace(panel);
+  }
+  inverse->setZero(n, n);
+  for (Eigen::Index r = 0; r < n; r += kBlock) {
+    const Eigen::Index b = std::min(kBlock, n - r);
+    inverse->topLeftCorner(r + b, r + b).selfadjointView<Eigen::Lower>().rankUpdate(
+        Linv->block(r, 0, b, r + b).transpose());
+  }
+  for (Eigen::Index c = 0; c + 1 < n; ++c) {
+    inverse->row(c).tail(n - c - 1) = inverse->col(c).tail(n - c - 1).transpose();
+  }
+}
+
 }  // namespace
 
 double GaussianProcess::Matern52(double r) {
@@ -259,8 +286,7 @@ double GaussianProcess::LogMarginalLikelihood(const Eigen::VectorXd& theta,
 
   // W = α αᵀ − K⁻¹; ∂L/∂θ_j = ½ Σ_ab W_ab ∂K_ab/∂θ_j.
   Eigen::MatrixXd& W = ws_.W;
-  W.setIdentity(n, n);
-  llt.solveInPlace(W);
+  InverseFromCholesky(llt.matrixLLT(), &ws_.Linv, &W);
   W *= -1.0;
   W.noalias() += alpha * alpha.transpose();
   const Eigen::ArrayXd inv_ell2 = (-2.0 * theta.head(dim_)).array().exp();

@@ -136,7 +136,7 @@ class GaussianProcess {
   // Reused n × n buffers of the likelihood and factorisation (one GP is used by one thread).
   struct Workspace {
     Eigen::ArrayXXd r2, r, e, G;
-    Eigen::MatrixXd K, A, W;
+    Eigen::MatrixXd K, A, W, Linv;
     Eigen::LLT<Eigen::MatrixXd> llt;
   };
   mutable Workspace ws_;
