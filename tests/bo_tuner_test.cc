@@ -323,6 +323,56 @@ TEST(GaussianProcess, AppendedObservationsGiveTheFreshFactorisationsPosterior) {
   EXPECT_NEAR(m, y[2], 1e-3);
 }
 
+// The acquisition solves only the candidates whose variance bound could put them among the
+// best; that is exact only if the bound is one. Against the full posterior variance, at random
+// points, next to observations and on them, with a fitted and a short-length-scale θ: never
+// below it, and informative (well under the prior variance) next to the data.
+TEST(GaussianProcess, VarianceBoundIsNeverBelowTheVariance) {
+  GaussianProcess::Options o;
+  o.learn_noise = false;
+  o.noise_variance = 1e-8;
+  Random rng(StreamSeed(11, 0));
+  const int n = 120;
+  Eigen::MatrixXd X(2, n);
+  Eigen::VectorXd y(n);
+  for (int i = 0; i < n; ++i) {
+    // Clustered as BO's data are: half near (0.3, 0.6).
+    const double spread = i % 2 == 0 ? 1.0 : 0.05;
+    X(0, i) = std::clamp(0.3 + spread * (rng.Uniform() - 0.5), 0.0, 1.0);
+    X(1, i) = std::clamp(0.6 + spread * (rng.Uniform() - 0.5), 0.0, 1.0);
+    y[i] = std::log(0.1 + (X(0, i) - 0.3) * (X(0, i) - 0.3) + 3.0 * (X(1, i) - 0.6) * (X(1, i) - 0.6));
+  }
+  GaussianProcess gp(2, o);
+  gp.SetData(X, y);
+  gp.FitHyperparameters(rng);
+  for (const Eigen::VectorXd& theta :
+       {Eigen::VectorXd(gp.hyperparameters()), Theta({0.03, 0.05}, 2.0, 1e-8)}) {
+    gp.SetHyperparameters(theta);
+    const int m = 600;
+    Eigen::MatrixXd U(2, m);
+    for (int c = 0; c < m; ++c) {
+      if (c < 200) {
+        U.col(c) << rng.Uniform(), rng.Uniform();
+      } else if (c < 500) {
+        U.col(c) = (X.col(c % n).array() + 1e-3 * (rng.Uniform() - 0.5)).cwiseMax(0.0).cwiseMin(1.0);
+      } else {
+        U.col(c) = X.col(c % n);
+      }
+    }
+    Eigen::VectorXd mean, variance, bound, mean_alone;
+    gp.PredictBatch(U, &mean, &variance, &bound);
+    gp.PredictBatch(U, &mean_alone, nullptr);
+    const double prior = gp.output_scale() * gp.output_scale() * std::exp(theta[2]);
+    int informative = 0;
+    for (int c = 0; c < m; ++c) {
+      EXPECT_GE(bound[c], variance[c]) << "candidate " << c;
+      EXPECT_EQ(mean[c], mean_alone[c]);
+      if (c >= 200 && bound[c] < 0.1 * prior) ++informative;
+    }
+    EXPECT_GT(informative, 300) << "the bound should be far below the prior next to the data";
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // BoTuner on the counted Problem.
 

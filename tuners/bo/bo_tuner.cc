@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -19,6 +20,7 @@ namespace {
 
 constexpr std::uint64_t kBoStream = 0x4241'594f;  // "BAYO": not shared with other tuners
 constexpr int kDesignTries = 20;                  // hypercubes compared by maximin distance
+constexpr std::size_t kSolveBlock = 64;  // candidates solved for their exact variance at a time
 constexpr int kPolishEvaluations = 100;           // LBFGS evaluations per acquisition start
 constexpr double kPerturbationScales[] = {0.1, 0.01, 0.001};  // around the incumbent (u units)
 constexpr double kVeryLow = -1e100;  // the acquisition where it is exactly 0 (log EI = −∞)
@@ -418,17 +420,64 @@ Eigen::VectorXd BayesianOptimizer::Propose() {
   for (std::size_t c = 0; c < candidates.size(); ++c) {
     C.col(static_cast<Eigen::Index>(c)) = candidates[c];
   }
-  Eigen::VectorXd means, variances;
-  gp_.PredictBatch(C, &means, &variances);
-  std::vector<double> value(candidates.size());
-  for (std::size_t c = 0; c < candidates.size(); ++c) {
+  // The acquisition where it can matter. A candidate's mean and variance bound (PredictBatch)
+  // bound its acquisition from above (EI and −LCB both grow with the variance); the exact
+  // variances, O(n²) each, are computed in bound order until no unsolved candidate can be
+  // among the `needed` best — the polish starts and the incumbent of the polish come out as if
+  // every candidate had been solved. Most are never solved once the data are many.
+  Eigen::VectorXd means, bounds;
+  gp_.PredictBatch(C, &means, nullptr, &bounds);
+  const std::size_t count = candidates.size();
+  std::vector<double> bound(count);
+  for (std::size_t c = 0; c < count; ++c) {
     const auto i = static_cast<Eigen::Index>(c);
-    value[c] = AcquisitionValue(means[i], variances[i], nullptr, nullptr, nullptr);
+    bound[c] = AcquisitionValue(means[i], bounds[i], nullptr, nullptr, nullptr);
   }
-  std::vector<std::size_t> order(candidates.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return value[a] > value[b]; });
+  std::vector<std::size_t> by_bound(count);
+  std::iota(by_bound.begin(), by_bound.end(), std::size_t{0});
+  std::stable_sort(by_bound.begin(), by_bound.end(),
+                   [&](std::size_t a, std::size_t b) { return bound[a] > bound[b]; });
+  std::vector<double> value(count, kVeryLow);
+  std::vector<char> solved(count, 0);
+  std::size_t next_unsolved = 0;  // by_bound[0, next_unsolved) are solved
+  auto solve = [&](std::size_t how_many) {
+    const std::size_t end = std::min(count, next_unsolved + how_many);
+    Eigen::MatrixXd S(dim_, static_cast<Eigen::Index>(end - next_unsolved));
+    for (std::size_t k = next_unsolved; k < end; ++k) {
+      S.col(static_cast<Eigen::Index>(k - next_unsolved)) = candidates[by_bound[k]];
+    }
+    Eigen::VectorXd m, v;
+    gp_.PredictBatch(S, &m, &v);
+    for (std::size_t k = next_unsolved; k < end; ++k) {
+      const auto i = static_cast<Eigen::Index>(k - next_unsolved);
+      value[by_bound[k]] = AcquisitionValue(m[i], v[i], nullptr, nullptr, nullptr);
+      solved[by_bound[k]] = 1;
+    }
+    next_unsolved = end;
+  };
+  const std::size_t needed = static_cast<std::size_t>(std::max(1, options_.acquisition_starts));
+  std::vector<double> best_solved;
+  while (next_unsolved < count) {
+    solve(kSolveBlock);
+    best_solved.clear();
+    for (std::size_t k = 0; k < next_unsolved; ++k) best_solved.push_back(value[by_bound[k]]);
+    std::sort(best_solved.begin(), best_solved.end(), std::greater<>());
+    if (next_unsolved < count && best_solved.size() >= needed &&
+        best_solved[needed - 1] > bound[by_bound[next_unsolved]]) {
+      break;
+    }
+  }
+  // The solved candidates by value (ties by index, as a sort of all of them would order them).
+  auto solved_order = [&] {
+    std::vector<std::size_t> order;
+    for (std::size_t c = 0; c < count; ++c) {
+      if (solved[c]) order.push_back(c);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return value[a] > value[b]; });
+    return order;
+  };
+  std::vector<std::size_t> order = solved_order();
 
   PolishObjective objective;
   objective.bo = this;
@@ -451,6 +500,10 @@ Eigen::VectorXd BayesianOptimizer::Propose() {
       return false;
     };
     if (repeated(next)) {
+      if (next_unsolved < count) {  // the whole order is needed now
+        solve(count - next_unsolved);
+        order = solved_order();
+      }
       for (std::size_t c : order) {
         if (!repeated(candidates[c])) {
           next = candidates[c];

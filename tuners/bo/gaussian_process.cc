@@ -1,6 +1,7 @@
 #include "tuners/bo/gaussian_process.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -18,6 +19,7 @@ const double kSqrt5 = std::sqrt(5.0);
 constexpr double kFirstJitter = 1e-10;  // × s²
 constexpr double kLastJitter = 1e-2;    // × s²
 constexpr double kMinPivot = 1e-12;     // × s²: smallest Cholesky pivot L_ii² accepted
+constexpr double kVarianceBoundSlack = 1e-4;  // × s², added to PredictBatch's variance bound
 constexpr double kDefaultLengthScale = 0.3;
 
 // What NLopt minimises: −log p(z | θ) over the free entries of θ (all but the noise when it is
@@ -391,16 +393,20 @@ void GaussianProcess::Predict(const Eigen::VectorXd& x, double* mean, double* va
 }
 
 void GaussianProcess::PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* mean,
-                                   Eigen::VectorXd* variance) const {
+                                   Eigen::VectorXd* variance,
+                                   Eigen::VectorXd* variance_bound) const {
   const int n = size();
   const Eigen::Index m = U.cols();
   const Eigen::ArrayXd inv_ell2 = (-2.0 * theta_.head(dim_)).array().exp();
   const double s2 = std::exp(theta_[dim_]);
+  const double y2 = y_scale_ * y_scale_;
   mean->resize(m);
-  variance->resize(m);
+  if (variance != nullptr) variance->resize(m);
+  if (variance_bound != nullptr) variance_bound->resize(m);
   if (n == 0) {
     mean->setConstant(y_mean_);
-    variance->setConstant(y_scale_ * y_scale_ * s2);
+    if (variance != nullptr) variance->setConstant(y2 * s2);
+    if (variance_bound != nullptr) variance_bound->setConstant(y2 * s2);
     return;
   }
   // In blocks of columns, so the n × block temporaries stay small (and in cache).
@@ -420,11 +426,64 @@ void GaussianProcess::PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* me
     Ks.array() = r2.sqrt();  // r
     Ks.array() = s2 * (1.0 + kSqrt5 * Ks.array() + (5.0 / 3.0) * r2) * (-kSqrt5 * Ks.array()).exp();
     mean->segment(c0, b) = (y_mean_ + y_scale_ * (Ks.transpose() * alpha_).array()).matrix();
+    if (variance_bound != nullptr) {
+      for (Eigen::Index c = 0; c < b; ++c) {
+        (*variance_bound)[c0 + c] = y2 * NearestVarianceBound(Ks.col(c), s2, inv_ell2);
+      }
+    }
+    if (variance == nullptr) continue;
     L_.triangularView<Eigen::Lower>().solveInPlace(Ks);
     variance->segment(c0, b) =
-        (y_scale_ * y_scale_ * (s2 - Ks.colwise().squaredNorm().transpose().array()).max(0.0))
-            .matrix();
+        (y2 * (s2 - Ks.colwise().squaredNorm().transpose().array()).max(0.0)).matrix();
   }
+}
+
+double GaussianProcess::NearestVarianceBound(const Eigen::Ref<const Eigen::VectorXd>& k, double s2,
+                                             const Eigen::ArrayXd& inv_ell2) const {
+  // The kBoundPoints observations most correlated with x (largest k_j), in descending order.
+  constexpr int kBoundPoints = 8;
+  const int n = size();
+  const int p = std::min(kBoundPoints, n);
+  std::array<int, kBoundPoints> near{};
+  int found = 0;
+  for (int j = 0; j < n; ++j) {
+    if (found == p && k[j] <= k[near[static_cast<std::size_t>(p - 1)]]) continue;
+    int at = found < p ? found++ : p - 1;
+    while (at > 0 && k[near[static_cast<std::size_t>(at - 1)]] < k[j]) {
+      near[static_cast<std::size_t>(at)] = near[static_cast<std::size_t>(at - 1)];
+      --at;
+    }
+    near[static_cast<std::size_t>(at)] = j;
+  }
+  // K_SS (with K's diagonal: s² + σ² + jitter) and k_S, then s² − k_Sᵀ K_SS⁻¹ k_S.
+  using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kBoundPoints, kBoundPoints>;
+  using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kBoundPoints, 1>;
+  const double diagonal = s2 + std::exp(theta_[dim_ + 1]) + jitter_;
+  Small KSS(p, p);
+  SmallVector kS(p);
+  for (int a = 0; a < p; ++a) {
+    const int ia = near[static_cast<std::size_t>(a)];
+    kS[a] = k[ia];
+    KSS(a, a) = diagonal;
+    for (int b = 0; b < a; ++b) {
+      const int ib = near[static_cast<std::size_t>(b)];
+      double r2 = 0.0;
+      for (int d = 0; d < dim_; ++d) r2 += sqdist_[static_cast<std::size_t>(d)](ia, ib) * inv_ell2[d];
+      const double r = std::sqrt(r2);
+      KSS(a, b) = KSS(b, a) = s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * std::exp(-kSqrt5 * r);
+    }
+  }
+  const Eigen::LLT<Small> llt(KSS);
+  double bound = s2 - kS[0] * kS[0] / diagonal;  // the most correlated point alone
+  if (llt.info() == Eigen::Success) {
+    SmallVector v = kS;
+    llt.matrixL().solveInPlace(v);
+    bound = std::min(bound, s2 - v.squaredNorm());
+  }
+  // Slack for rounding: the full variance s² − ‖L⁻¹k‖² of clustered points under a small nugget
+  // carries errors of order ε · cond(K) · s², and cond(K) reaches ~1e10. Far from the best
+  // acquisition values, the slack costs the pruning nothing.
+  return std::max(bound, 0.0) + kVarianceBoundSlack * s2;
 }
 
 }  // namespace tunebench

@@ -92,9 +92,12 @@ class GaussianProcess {
   void Predict(const Eigen::VectorXd& x, double* mean, double* variance,
                Eigen::VectorXd* mean_gradient = nullptr,
                Eigen::VectorXd* variance_gradient = nullptr) const;
-  // The same at every column of U (dim × m), with matrix operations.
-  void PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* mean,
-                    Eigen::VectorXd* variance) const;
+  // The same at every column of U (dim × m), with matrix operations. variance may be null (the
+  // means alone cost O(nm), the variances O(n²m)). variance_bound, when given, receives an upper
+  // bound of each variance in O(nm): the variance given only the 8 observations most correlated
+  // with the point (conditioning on more data never raises it), plus 1e-4 s_y² s² for rounding.
+  void PredictBatch(const Eigen::MatrixXd& U, Eigen::VectorXd* mean, Eigen::VectorXd* variance,
+                    Eigen::VectorXd* variance_bound = nullptr) const;
 
   double output_mean() const { return y_mean_; }  // the centre c
   double output_scale() const { return y_scale_; }
@@ -115,6 +118,9 @@ class GaussianProcess {
   // K_f = k(X, X) at θ (no noise) and, when G is given, the common factor of ∂K_f/∂log ℓ_i.
   void KernelMatrices(const Eigen::VectorXd& theta, Eigen::MatrixXd* K, Eigen::ArrayXXd* G) const;
   void Refactorize();
+  // PredictBatch's variance bound (z units) for the point whose kernel column is k.
+  double NearestVarianceBound(const Eigen::Ref<const Eigen::VectorXd>& k, double s2,
+                              const Eigen::ArrayXd& inv_ell2) const;
   // Borders the factor of the first old_n observations with the others (θ and jitter kept);
   // false, leaving L_ alone, when a pivot fails Factorize's test.
   bool ExtendFactor(int old_n);
