@@ -414,13 +414,100 @@ def _write_stamp(path, figures):
         raise
 
 
+# The figure cache (TUNEBENCH_FIGURE_CACHE, set by `tunebench reproduce` to <truth-dir>/figures):
+# <cache>/<fingerprint>/ holds a figure's files and files.json ({name: sha256}), so a new output
+# folder drawn from the same inputs copies them. At most CACHE_ENTRIES entries; the oldest go.
+CACHE_ENV = "TUNEBENCH_FIGURE_CACHE"
+CACHE_ENTRIES = 64
+
+
+def _copy_file(source, target):
+    """Copies source to target through a temporary file beside it (never half a file)."""
+    import shutil
+
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target) or ".", suffix=".part")
+    try:
+        with os.fdopen(fd, "wb") as out, open(source, "rb") as f:
+            shutil.copyfileobj(f, out)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _from_cache(cache, job, fingerprint):
+    """Copies the figure's files from cache/<fingerprint>/ when every one is there, a regular
+    file and matches its recorded checksum; True if it did. A damaged entry is named and
+    ignored (the figure is then drawn and the entry rewritten)."""
+    import json
+
+    entry = os.path.join(cache, fingerprint)
+    if not os.path.isdir(entry) or os.path.islink(entry):
+        return False
+    base = os.path.basename(job[0])
+    folder = os.path.dirname(job[0]) or "."
+    try:
+        with open(os.path.join(entry, "files.json"), encoding="utf-8") as f:
+            files = json.load(f)
+        names = [f"{base}.{fmt}" for fmt in FORMATS]
+        if not isinstance(files, dict) or sorted(files) != sorted(names):
+            raise ValueError(f"expected files.json to list {', '.join(names)}")
+        for name in names:
+            path = os.path.join(entry, name)
+            if not os.path.isfile(path) or os.path.islink(path) or _sha256([path]) != files[name]:
+                raise ValueError(f"{name} is missing or does not match its checksum")
+        for name in names:
+            _copy_file(os.path.join(entry, name), os.path.join(folder, name))
+        os.utime(entry)  # recently used: kept longest
+        return True
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        print(f"plotting: ignoring the cached figure {entry} ({e}); drawing it", file=sys.stderr)
+        return False
+
+
+def _to_cache(cache, job, fingerprint, checksums):
+    """Stores the figure's files as cache/<fingerprint>/ (built in a temporary folder, then
+    renamed into place), then drops the oldest entries beyond CACHE_ENTRIES. A failure only
+    costs a redraw later."""
+    import json
+    import shutil
+
+    try:
+        os.makedirs(cache, exist_ok=True)
+        entry = os.path.join(cache, fingerprint)
+        if os.path.lexists(entry):
+            shutil.rmtree(entry) if os.path.isdir(entry) and not os.path.islink(entry) else os.remove(entry)
+        tmp = tempfile.mkdtemp(dir=cache, prefix=".part-")
+        try:
+            folder = os.path.dirname(job[0]) or "."
+            for name in checksums:
+                _copy_file(os.path.join(folder, name), os.path.join(tmp, name))
+            with open(os.path.join(tmp, "files.json"), "w", encoding="utf-8") as f:
+                json.dump(checksums, f, indent=1, sort_keys=True)
+            os.rename(tmp, entry)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        entries = [os.path.join(cache, e) for e in os.listdir(cache)
+                   if len(e) == 64 and all(c in "0123456789abcdef" for c in e)]
+        entries = [e for e in entries if os.path.isdir(e) and not os.path.islink(e)]
+        entries.sort(key=os.path.getmtime, reverse=True)
+        for old in entries[CACHE_ENTRIES:]:
+            shutil.rmtree(old, ignore_errors=True)
+    except OSError as e:
+        print(f"plotting: cannot store {job[0]} in the figure cache {cache} ({e})", file=sys.stderr)
+
+
 def save_all(jobs, processes=None, prepare=None):
     """Draws and saves each job of `jobs` — (path, make_figure) or (path, make_figure, inputs):
     make_figure() returns a figure, which save() writes.
 
     A job that names its input files is skipped when its figure files are the ones drawn last
     time from the same inputs, the same scripts and the same matplotlib (recorded in STAMP beside
-    them; TUNEBENCH_REDRAW=1 redraws anyway). `prepare()`, when given, runs once before the first
+    them; TUNEBENCH_REDRAW=1 redraws anyway), or copied from the figure cache (CACHE_ENV) when
+    that holds them. `prepare()`, when given, runs once before the first
     figure that is drawn (loading the tables, say). The figures are drawn on `processes` worker
     processes (default: workers(number to draw)), forked so they share what prepare loaded; each
     draws whole figures, so the files are those of drawing them one by one. Returns the paths
@@ -438,14 +525,19 @@ def save_all(jobs, processes=None, prepare=None):
             if not job[2] or not _unchanged(job, stamps[os.path.dirname(job[0]) or "."].get(
                 os.path.basename(job[0])), fingerprints[job[0]])]
     kept = len(jobs) - len(todo)
+    cache = "" if redraw else os.environ.get(CACHE_ENV, "")
+    copied = [job for job in todo if job[2] and cache and _from_cache(cache, job, fingerprints[job[0]])]
+    todo = [job for job in todo if job not in copied]
     n = processes or workers(len(todo))
-    if not todo and kept:
-        print(f"  figures: all {kept} unchanged since drawn (same inputs and scripts; "
-              f"TUNEBENCH_REDRAW=1 redraws)", flush=True)
-    elif len(todo) > 1 or kept:
+    if not todo and (kept or copied):
+        print(f"  figures: all {kept + len(copied)} unchanged since drawn"
+              + (f" ({len(copied)} from the cache {cache})" if copied else "")
+              + " (same inputs and scripts; TUNEBENCH_REDRAW=1 redraws)", flush=True)
+    elif len(todo) > 1 or kept or copied:
         print(f"  figures: drawing {len(todo)} on {min(n, len(todo))} "
               f"process{'es' if min(n, len(todo)) > 1 else ''}"
-              + (f", {kept} unchanged" if kept else ""), flush=True)
+              + (f", {kept} unchanged" if kept else "")
+              + (f", {len(copied)} from the cache" if copied else ""), flush=True)
     written = []
     if todo:
         if prepare is not None:
@@ -465,7 +557,7 @@ def save_all(jobs, processes=None, prepare=None):
                 _JOBS = []
     for folder, folder_jobs in by_folder.items():
         stamped = [job for job in folder_jobs if job[2]]
-        if not stamped or not any(job in todo for job in stamped):
+        if not stamped or not any(job in todo or job in copied for job in stamped):
             continue
         figures = dict(stamps[folder])
         for job in stamped:
@@ -473,6 +565,8 @@ def save_all(jobs, processes=None, prepare=None):
             figures[base] = {"fingerprint": fingerprints[job[0]],
                              "files": {f"{base}.{fmt}": _sha256([f"{job[0]}.{fmt}"])
                                        for fmt in FORMATS}}
+            if cache and job in todo:
+                _to_cache(cache, job, fingerprints[job[0]], figures[base]["files"])
         try:
             _write_stamp(os.path.join(folder, STAMP), figures)
         except OSError as e:  # the figures stand; they are only drawn again next time

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """plotting.save_all (notebooks-data/plotting.py): figures drawn on several processes are the
 bytes of drawing them one by one; a figure is reused only while its inputs, the scripts and its
-own files are unchanged; a damaged stamp is named and ignored.
+own files are unchanged; a damaged stamp is named and ignored; the figure cache gives a new
+folder the same bytes and redraws a damaged entry.
 
     /usr/bin/python3 tests/figures_test.py     (ctest `figures`; exit 77 without matplotlib)
 """
@@ -112,6 +113,57 @@ class SaveAllTest(unittest.TestCase):
         self.assertEqual(len(written), 2)
         self.assertIn("not a regular file", err)
         self.assertIn("cannot record", err)
+
+    def test_a_new_folder_copies_cached_figures_and_a_damaged_entry_is_redrawn(self):
+        cache = os.path.join(self.folder, "cache")
+        os.environ[plotting.CACHE_ENV] = cache
+        try:
+            first = os.path.join(self.folder, "first")
+            os.mkdir(first)
+            self.assertEqual(len(self.run_quietly(self.jobs(first))[0]), 6)
+            entries = sorted(os.listdir(cache))
+            self.assertEqual(len(entries), 3)
+            # A new folder, the same inputs: every figure copied, byte for byte.
+            second = os.path.join(self.folder, "second")
+            os.mkdir(second)
+            written, out, _ = self.run_quietly(self.jobs(second))
+            self.assertEqual(written, [])
+            self.assertIn("3 from the cache", out)
+            for i in range(3):
+                for fmt in plotting.FORMATS:
+                    self.assertEqual(self.read(f"fig{i}.{fmt}", first),
+                                     self.read(f"fig{i}.{fmt}", second))
+            # ... and the copies are stamped: a rerun keeps them without the cache.
+            del os.environ[plotting.CACHE_ENV]
+            written, out, _ = self.run_quietly(self.jobs(second))
+            self.assertEqual(written, [])
+            os.environ[plotting.CACHE_ENV] = cache
+            # A cached file altered: the entry is named, the figure drawn and the entry rewritten.
+            damaged = os.path.join(cache, entries[0])
+            png = [f for f in os.listdir(damaged) if f.endswith(".png")][0]
+            with open(os.path.join(damaged, png), "ab") as f:
+                f.write(b"edited")
+            third = os.path.join(self.folder, "third")
+            os.mkdir(third)
+            written, _, err = self.run_quietly(self.jobs(third))
+            self.assertEqual(len(written), 2)
+            self.assertIn(damaged, err)
+            self.assertIn("does not match its checksum", err)
+            fourth = os.path.join(self.folder, "fourth")
+            os.mkdir(fourth)
+            self.assertEqual(self.run_quietly(self.jobs(fourth))[0], [])
+            # At most CACHE_ENTRIES entries: the least recently used go.
+            limit = plotting.CACHE_ENTRIES
+            plotting.CACHE_ENTRIES = 2
+            try:
+                with open(self.inputs[0], "a") as f:
+                    f.write(" 5")
+                self.assertEqual(len(self.run_quietly(self.jobs(fourth))[0]), 2)
+                self.assertEqual(len(os.listdir(cache)), 2)
+            finally:
+                plotting.CACHE_ENTRIES = limit
+        finally:
+            os.environ.pop(plotting.CACHE_ENV, None)
 
     def test_jobs_without_inputs_are_always_drawn(self):
         jobs = [(path, make) for path, make, _ in self.jobs()]

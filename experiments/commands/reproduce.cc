@@ -26,7 +26,7 @@ void RegisterReproduceCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--threads", options->threads, "threads for the landscape (0: all cores)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("!--no-figures", options->figures, "write the CSVs and report only");
-  cmd->add_option("--truth-dir", options->truth_dir, "ground-truth cache folder (the landscape)")
+  cmd->add_option("--truth-dir", options->truth_dir, "cache folder: the ground truth (the landscape), and in figures/ the figures by their inputs")
       ->capture_default_str();
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);

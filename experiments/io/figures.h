@@ -13,8 +13,12 @@ namespace tunebench {
 // Runs `<python> notebooks-data/<script> <folder>` with an interpreter that has matplotlib and
 // pandas (/usr/bin/python3, else python3 on PATH). Returns "drawn", or why not: what is missing
 // (with the command that installs it), or how the script failed (its exit status or signal),
-// each with the command to rerun it (shell-quoted for copying).
-std::string DrawFigures(const std::string& script, const std::string& folder);
+// each with the command to rerun it (shell-quoted for copying). figure_cache, when not empty,
+// is handed to the script as TUNEBENCH_FIGURE_CACHE: a folder of figures by the fingerprint of
+// what they are drawn from (plotting.save_all), so a new output folder with the same inputs
+// copies them instead of drawing them again.
+std::string DrawFigures(const std::string& script, const std::string& folder,
+                        const std::string& figure_cache = "");
 
 // How a program started by RunProgram ended.
 struct ProgramStatus {
@@ -29,7 +33,9 @@ struct ProgramStatus {
 
 // Runs argv[0] (looked up on PATH when it holds no '/') with the arguments argv[1..] exactly as
 // given — never through a shell — and waits for it. quiet: its stdout and stderr go to /dev/null.
-ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet = false);
+// extra_environment: NAME=value entries added to (or replacing) this process's environment.
+ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet = false,
+                         const std::vector<std::string>& extra_environment = {});
 
 // argv as one line a POSIX shell reads back to the same words (for messages only).
 std::string ShellQuote(const std::vector<std::string>& argv);

@@ -364,8 +364,11 @@ void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& opti
   manifest["step_a_how"] = r.a_how;
   manifest["experiments_landscape"] = r.landscape.experiments;
   // Figures: the same Python script users can rerun on these CSVs.
-  const std::string figures = options.figures ? DrawFigures("plot_reproduce.py", out.string())
-                                              : "not drawn (--no-figures)";
+  // Figures of the same CSVs are reused from the cache beside the ground truth.
+  const std::string figures =
+      options.figures ? DrawFigures("plot_reproduce.py", out.string(),
+                                    (fs::path(options.truth_dir) / "figures").string())
+                      : "not drawn (--no-figures)";
   manifest["figures"] = figures;
   WriteFileAtomically(out / "REPORT.md", ReproductionReport(r));
   manifest["finished"] = UtcNow();
