@@ -268,6 +268,21 @@ def unique_handles(axes):
 FORMATS = ("pdf", "png")
 
 
+def write_atomically(target, write, suffix=""):
+    """Calls write(temporary_path) for a temporary file beside target, then renames it over
+    target (mode 644): an interrupted run never leaves half a file."""
+    fd, tmp = tempfile.mkstemp(suffix=suffix, dir=os.path.dirname(target) or ".")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
 def save(fig, path, formats=FORMATS):
     """Writes the figure as a vector PDF and a 300 dpi PNG beside it (path's extension, if any,
     is replaced): each into a temporary file beside the target, then renamed, so an interrupted
@@ -275,21 +290,12 @@ def save(fig, path, formats=FORMATS):
     base, ext = os.path.splitext(path)
     if ext.lower() not in (".png", ".pdf", ".svg"):
         base = path
-    folder = os.path.dirname(base) or "."
     written = []
     for fmt in formats:
-        fd, tmp = tempfile.mkstemp(suffix="." + fmt, dir=folder)
-        os.close(fd)
-        try:
-            # No creation date: the same data gives the same file.
-            metadata = {"CreationDate": None} if fmt == "pdf" else None
-            fig.savefig(tmp, format=fmt, metadata=metadata)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, f"{base}.{fmt}")
-        except BaseException:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-            raise
+        # No creation date: the same data gives the same file.
+        metadata = {"CreationDate": None} if fmt == "pdf" else None
+        write_atomically(f"{base}.{fmt}",
+                         lambda tmp: fig.savefig(tmp, format=fmt, metadata=metadata), "." + fmt)
         written.append(f"{base}.{fmt}")
     plt.close(fig)
     return written
@@ -398,20 +404,18 @@ def _unchanged(job, entry, fingerprint):
     return True
 
 
-def _write_stamp(path, figures):
+def _write_json(path, value):
     import json
 
-    folder = os.path.dirname(path) or "."
-    fd, tmp = tempfile.mkstemp(suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump({"version": _STAMP_VERSION, "figures": figures}, f, indent=1, sort_keys=True)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(value, f, indent=1, sort_keys=True)
+
+    write_atomically(path, write, ".json")
+
+
+def _write_stamp(path, figures):
+    _write_json(path, {"version": _STAMP_VERSION, "figures": figures})
 
 
 # The figure cache (TUNEBENCH_FIGURE_CACHE, set by `tunebench reproduce` to <truth-dir>/figures):
@@ -425,16 +429,7 @@ def _copy_file(source, target):
     """Copies source to target through a temporary file beside it (never half a file)."""
     import shutil
 
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(target) or ".", suffix=".part")
-    try:
-        with os.fdopen(fd, "wb") as out, open(source, "rb") as f:
-            shutil.copyfileobj(f, out)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    write_atomically(target, lambda tmp: shutil.copyfile(source, tmp), ".part")
 
 
 def _from_cache(cache, job, fingerprint):
@@ -471,7 +466,6 @@ def _to_cache(cache, job, fingerprint, checksums):
     """Stores the figure's files as cache/<fingerprint>/ (built in a temporary folder, then
     renamed into place), then drops the oldest entries beyond CACHE_ENTRIES. A failure only
     costs a redraw later."""
-    import json
     import shutil
 
     try:
@@ -484,8 +478,7 @@ def _to_cache(cache, job, fingerprint, checksums):
             folder = os.path.dirname(job[0]) or "."
             for name in checksums:
                 _copy_file(os.path.join(folder, name), os.path.join(tmp, name))
-            with open(os.path.join(tmp, "files.json"), "w", encoding="utf-8") as f:
-                json.dump(checksums, f, indent=1, sort_keys=True)
+            _write_json(os.path.join(tmp, "files.json"), checksums)
             os.rename(tmp, entry)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
