@@ -22,6 +22,7 @@ sheet of the tuner styles into OUT.pdf and OUT.png, to check them by eye):
 import os
 import sys
 import tempfile
+import time
 import zlib
 
 import matplotlib
@@ -489,6 +490,12 @@ def _to_cache(cache, job, fingerprint, checksums):
         entries.sort(key=os.path.getmtime, reverse=True)
         for old in entries[CACHE_ENTRIES:]:
             shutil.rmtree(old, ignore_errors=True)
+        # Entries a killed process left half-built (older than an hour: not another's in progress).
+        for e in os.listdir(cache):
+            path = os.path.join(cache, e)
+            if (e.startswith(".part-") and os.path.isdir(path) and not os.path.islink(path)
+                    and time.time() - os.path.getmtime(path) > 3600):
+                shutil.rmtree(path, ignore_errors=True)
     except OSError as e:
         print(f"plotting: cannot store {job[0]} in the figure cache {cache} ({e})", file=sys.stderr)
 

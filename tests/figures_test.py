@@ -152,6 +152,13 @@ class SaveAllTest(unittest.TestCase):
             fourth = os.path.join(self.folder, "fourth")
             os.mkdir(fourth)
             self.assertEqual(self.run_quietly(self.jobs(fourth))[0], [])
+            # A half-built entry a killed process left goes once it is an hour old.
+            stale, fresh = os.path.join(cache, ".part-stale"), os.path.join(cache, ".part-fresh")
+            for path in (stale, fresh):
+                os.mkdir(path)
+                with open(os.path.join(path, "fig0.png"), "wb") as f:
+                    f.write(b"half")
+            os.utime(stale, (0, 0))
             # At most CACHE_ENTRIES entries: the least recently used go.
             limit = plotting.CACHE_ENTRIES
             plotting.CACHE_ENTRIES = 2
@@ -159,7 +166,11 @@ class SaveAllTest(unittest.TestCase):
                 with open(self.inputs[0], "a") as f:
                     f.write(" 5")
                 self.assertEqual(len(self.run_quietly(self.jobs(fourth))[0]), 2)
-                self.assertEqual(len(os.listdir(cache)), 2)
+                self.assertEqual(sorted(e for e in os.listdir(cache) if not e.startswith(".")),
+                                 sorted(e for e in os.listdir(cache) if len(e) == 64))
+                self.assertEqual(len([e for e in os.listdir(cache) if len(e) == 64]), 2)
+                self.assertFalse(os.path.exists(stale))
+                self.assertTrue(os.path.exists(fresh))
             finally:
                 plotting.CACHE_ENTRIES = limit
         finally:
