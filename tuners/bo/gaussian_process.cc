@@ -178,7 +178,7 @@ bool GaussianProcess::ExtendFactor(int old_n) {
   const int n = size();
   const Eigen::ArrayXd inv_ell2 = (-2.0 * theta_.head(dim_)).array().exp();
   const double s2 = std::exp(theta_[dim_]);
-  const double diagonal = s2 + std::exp(theta_[dim_ + 1]) + jitter_;  // as Factorize's
+  const double diagonal = FactorDiagonal();
   Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
   L.topLeftCorner(old_n, old_n) = L_;
   for (int i = old_n; i < n; ++i) {
@@ -255,6 +255,10 @@ bool GaussianProcess::Factorize(const Eigen::MatrixXd& K, const Eigen::VectorXd&
     }
   }
   return false;
+}
+
+double GaussianProcess::FactorDiagonal() const {
+  return std::exp(theta_[dim_]) + std::exp(theta_[dim_ + 1]) + jitter_;
 }
 
 void GaussianProcess::Refactorize() {
@@ -458,7 +462,7 @@ double GaussianProcess::NearestVarianceBound(const Eigen::Ref<const Eigen::Vecto
   // K_SS (with K's diagonal: s² + σ² + jitter) and k_S, then s² − k_Sᵀ K_SS⁻¹ k_S.
   using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kBoundPoints, kBoundPoints>;
   using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kBoundPoints, 1>;
-  const double diagonal = s2 + std::exp(theta_[dim_ + 1]) + jitter_;
+  const double diagonal = FactorDiagonal();
   Small KSS(p, p);
   SmallVector kS(p);
   for (int a = 0; a < p; ++a) {
@@ -469,8 +473,7 @@ double GaussianProcess::NearestVarianceBound(const Eigen::Ref<const Eigen::Vecto
       const int ib = near[static_cast<std::size_t>(b)];
       double r2 = 0.0;
       for (int d = 0; d < dim_; ++d) r2 += sqdist_[static_cast<std::size_t>(d)](ia, ib) * inv_ell2[d];
-      const double r = std::sqrt(r2);
-      KSS(a, b) = KSS(b, a) = s2 * (1.0 + kSqrt5 * r + (5.0 / 3.0) * r2) * std::exp(-kSqrt5 * r);
+      KSS(a, b) = KSS(b, a) = s2 * Matern52(std::sqrt(r2));
     }
   }
   const Eigen::LLT<Small> llt(KSS);

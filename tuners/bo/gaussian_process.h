@@ -118,6 +118,8 @@ class GaussianProcess {
   // K_f = k(X, X) at θ (no noise) and, when G is given, the common factor of ∂K_f/∂log ℓ_i.
   void KernelMatrices(const Eigen::VectorXd& theta, Eigen::MatrixXd* K, Eigen::ArrayXXd* G) const;
   void Refactorize();
+  // The factored matrix's diagonal at θ, the same at every observation: s² + σ² + jitter.
+  double FactorDiagonal() const;
   // PredictBatch's variance bound (z units) for the point whose kernel column is k.
   double NearestVarianceBound(const Eigen::Ref<const Eigen::VectorXd>& k, double s2,
                               const Eigen::ArrayXd& inv_ell2) const;
