@@ -12,6 +12,7 @@ add_library(tunebench_experiments
   commands/reproduce.cc
   commands/simulate.cc
   commands/tuners.cc
+  commands/reference.cc
   commands/program.cc
   studies/compare_controllers.cc
   studies/coco.cc
@@ -19,6 +20,8 @@ add_library(tunebench_experiments
   studies/compare_tuners.cc
   suite/problems.cc
   suite/truth.cc
+  suite/reference.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/shipped_reference.cc
   studies/landscape.cc
   studies/reproduce.cc
   studies/verdict.cc
@@ -47,6 +50,15 @@ set_source_files_properties(io/manifest.cc PROPERTIES COMPILE_DEFINITIONS
 
 set_source_files_properties(io/figures.cc PROPERTIES COMPILE_DEFINITIONS
   "TUNEBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
+
+# The shipped references (experiments/suite/reference.h), compiled in so that every clone and
+# every working folder grades on the same J_ref and J*; editing the JSON re-runs cmake.
+set(TUNEBENCH_REFERENCE_JSON ${CMAKE_CURRENT_SOURCE_DIR}/suite/reference/suite-reference.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${TUNEBENCH_REFERENCE_JSON})
+file(READ ${TUNEBENCH_REFERENCE_JSON} TUNEBENCH_REFERENCE_TEXT)
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/shipped_reference.cc
+  CONTENT "namespace tunebench {\nextern const char* const kShippedReferenceJson;\nconst char* const kShippedReferenceJson = R\"tb_reference(@TUNEBENCH_REFERENCE_TEXT@)tb_reference\";\n}\n"
+  @ONLY)
 
 add_executable(tunebench main.cc)
 target_link_libraries(tunebench PRIVATE tunebench_experiments tunebench_warnings)

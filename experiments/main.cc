@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterLandscapeCommand(app, &exit_code);
   tunebench::RegisterProblemsCommand(app, &exit_code);
   tunebench::RegisterTruthCommand(app, &exit_code);
+  tunebench::RegisterReferenceCommand(app, &exit_code);
   tunebench::RegisterSweepCommands(app, &exit_code);
   tunebench::RegisterGradientCommand(app, &exit_code);
   app.set_version_flag("--version", tunebench::VersionText());

@@ -25,6 +25,7 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code);
 void RegisterLandscapeCommand(CLI::App& app, int* exit_code);
 void RegisterProblemsCommand(CLI::App& app, int* exit_code);
 void RegisterTruthCommand(CLI::App& app, int* exit_code);
+void RegisterReferenceCommand(CLI::App& app, int* exit_code);
 void RegisterGradientCommand(CLI::App& app, int* exit_code);
 // tune, sweep, merge, rerun
 void RegisterSweepCommands(CLI::App& app, int* exit_code);

@@ -104,7 +104,7 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
     }
     Validate(config);
     // Before any work: a folder we cannot write is found now, not after the runs.
-    CheckOutputDir(options->out_dir, {"runs.csv", "curves.csv", "truth.csv", "fixed_budget.csv",
+    CheckOutputDir(options->out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
                                       "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
                                       "SUMMARY.md", "manifest.json", "shard_runs.json"});
     *exit_code = RunCompare(config, *options);

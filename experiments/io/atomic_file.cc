@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "experiments/io/manifest.h"
+#include "lib/core/random.h"
 
 namespace tunebench {
 namespace {
@@ -319,14 +320,8 @@ bool ReadInputFile(const std::string& path, std::size_t max_bytes, std::string* 
 }
 
 namespace {
-constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ULL;
-constexpr std::uint64_t kFnvPrime = 0x100000001b3ULL;
 std::uint64_t Fnv1a64(std::uint64_t h, const char* data, std::size_t size) {
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= kFnvPrime;
-  }
-  return h;
+  return tunebench::Fnv1a64(std::string_view(data, size), h);
 }
 }  // namespace
 

@@ -14,6 +14,7 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
+#include "experiments/suite/problems.h"
 
 namespace tunebench {
 namespace {
@@ -32,19 +33,22 @@ std::string Gains(const std::vector<std::string>& names, const GainVector& v) {
 
 void WriteRuns(const CompareResult& result, const fs::path& out) {
   WriteFileAtomically(out / "curves.csv", [&](std::ostream& s) {
-    s << "problem,instance,dimension,tuner,repetition,experiments,best_J,gap,recommended_J,recommended_gap\n";
+    // The recommendation's values (the primary record) first, the oracle's beside them.
+    s << "problem,instance,dimension,tuner,repetition,experiments,recommended_J,recommended_gap,oracle_best_J,oracle_gap\n";
     for (const CompareRun& run : result.runs) {
       const CompareInstance& inst = result.instances[run.instance];
       for (std::size_t e = 0; e < run.best_clean.size(); ++e) {
         s << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", inst.problem, inst.instance, inst.dimension,
-                         run.tuner, run.repetition, e + 1, run.best_clean[e], result.Gap(run, run.best_clean[e]),
-                         run.recommended_clean[e], result.Gap(run, run.recommended_clean[e]));
+                         run.tuner, run.repetition, e + 1, run.recommended_clean[e],
+                         result.Gap(run, run.recommended_clean[e]), run.best_clean[e],
+                         result.Gap(run, run.best_clean[e]));
       }
     }
   });
   WriteFileAtomically(out / "runs.csv", [&](std::ostream& s) {
-    s << "problem,instance,dimension,tuner,repetition,J0,J_star,experiments,best_J,gap,recommended_J,"
-         "recommended_gap,reason,diverged,peak_error,peak_torque,wall_s,experiment_s,start,recommendation,message\n";
+    s << "problem,instance,dimension,tuner,repetition,J0,start_gap,J_ref,J_star,experiments,recommended_J,"
+         "recommended_gap,oracle_best_J,oracle_gap,reason,diverged,peak_error,peak_torque,wall_s,"
+         "experiment_s,start,recommendation,message\n";
     for (const CompareRun& run : result.runs) {
       const CompareInstance& inst = result.instances[run.instance];
       const auto& names = inst.setup->gains.names;
@@ -52,59 +56,87 @@ void WriteRuns(const CompareResult& result, const fs::path& out) {
       const double rec = run.recommended_clean.empty() ? INFINITY : run.recommended_clean.back();
       std::string msg = run.message;
       std::replace(msg.begin(), msg.end(), '"', '\'');
-      s << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
+      s << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
                        inst.problem, inst.instance, inst.dimension, run.tuner, run.repetition, run.J0,
-                       inst.J_star, run.experiments, best, result.Gap(run, best), rec,
-                       result.Gap(run, rec), run.reason, run.diverged, run.peak_error,
+                       result.Gap(run, run.J0), inst.reference.J_ref, inst.reference.J_star,
+                       run.experiments, rec, result.Gap(run, rec), best, result.Gap(run, best),
+                       run.reason, run.diverged, run.peak_error,
                        run.peak_torque, run.wall_seconds, run.experiment_seconds,
                        Gains(names, run.rho0), Gains(names, run.recommended), msg);
     }
   });
-  WriteFileAtomically(out / "truth.csv", [&](std::ostream& s) {
-    s << "problem,instance,dimension,noise_sigma,lambda,J_star_truth,J_star,experiments,from_cache,rho_star,procedure\n";
+  WriteFileAtomically(out / "reference.csv", [&](std::ostream& s) {
+    s << "problem,instance,dimension,noise_sigma,lambda,J_ref,J_star,precision,gap_precision,"
+         "not_gradable_targets,confirmed_by,key,source,rho_star,positions\n";
     for (const CompareInstance& inst : result.instances) {
-      s << fmt::format("{},{},{},{},{},{},{},{},{},{},\"{}\"\n", inst.problem, inst.instance, inst.dimension,
-                       inst.noise_sigma, inst.setup->lambda.value, inst.truth.J_star, inst.J_star,
-                       inst.truth.experiments, inst.truth.from_cache ? 1 : 0,
-                       Gains(inst.truth.names, inst.truth.rho_star), inst.truth.procedure);
+      const InstanceReference& ref = inst.reference;
+      const auto fine = std::count_if(result.targets.begin(), result.targets.end(),
+                                      [&](double t) { return t < inst.gap_precision(); });
+      std::vector<std::string> positions;
+      for (double p : ref.Positions(inst.setup->gains.box)) positions.push_back(fmt::format("{:.3f}", p));
+      s << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},\"{}\",{},{}\n", inst.problem, inst.instance,
+                       inst.dimension, inst.noise_sigma, inst.setup->lambda.value, ref.J_ref, ref.J_star,
+                       ref.precision, inst.gap_precision(), fine, ref.confirmed_by, ref.key, ref.source,
+                       Gains(ref.names, ref.rho_star), fmt::join(positions, ";"));
+    }
+  });
+  WriteFileAtomically(out / "beaten_reference.csv", [&](std::ostream& s) {
+    s << "problem,instance,tuner,repetition,J,J_star,precision,rho\n";
+    for (const ReferenceBeater& b : result.beaters) {
+      const CompareInstance& inst = result.instances[b.instance];
+      s << fmt::format("{},{},{},{},{},{},{},{}\n", inst.base, inst.instance, b.tuner, b.repetition, b.J,
+                       inst.reference.J_star, inst.reference.precision, Gains(inst.reference.names, b.rho));
     }
   });
 }
 
 void WriteStatistics(const CompareResult& result, const fs::path& out) {
   std::ostringstream fb, ft, ecdf, rank;
-  fb << "problem,tuner,budget,median_gap,q25_gap,q75_gap,median_recommended_gap\n";
-  ft << "problem,tuner,target,success_rate,ert,ert_lo95,ert_hi95\n";
+  fb << "problem,tuner,budget,median_gap,q25_gap,q75_gap,oracle_median_gap\n";
+  ft << "problem,tuner,target,gradable_runs,success_rate,ert,ert_lo95,ert_hi95\n";
   ecdf << "scope,tuner,experiments,fraction\n";
   auto ecdf_rows = [&](const std::string& scope, const TunerStatistics& st) {
     for (std::size_t e = 0; e < st.ecdf.size(); ++e) ecdf << fmt::format("{},{},{},{}\n", scope, st.tuner, e + 1, st.ecdf[e]);
   };
   for (const TunerStatistics& st : result.statistics) {
     for (const auto& b : st.fixed_budget) {
-      fb << fmt::format("{},{},{},{},{},{},{}\n", st.problem, st.tuner, b.budget, b.median, b.q25, b.q75, b.rec_median);
+      fb << fmt::format("{},{},{},{},{},{},{}\n", st.problem, st.tuner, b.budget, b.median, b.q25, b.q75, b.oracle_median);
     }
     for (const auto& t : st.fixed_target) {
-      ft << fmt::format("{},{},{},{},{},{},{}\n", st.problem, st.tuner, t.target, t.success_rate, t.ert, t.ert_lo95, t.ert_hi95);
+      if (t.gradable_runs == 0) {  // no instance of the problem can grade this target
+        ft << fmt::format("{},{},{},0,,,,\n", st.problem, st.tuner, t.target);
+        continue;
+      }
+      ft << fmt::format("{},{},{},{},{},{},{},{}\n", st.problem, st.tuner, t.target, t.gradable_runs,
+                        t.success_rate, t.ert, t.ert_lo95, t.ert_hi95);
     }
     ecdf_rows(st.problem, st);
   }
   for (const auto& [scope, st] : result.pooled) ecdf_rows(scope, st);
-  rank << "tuner,ecdf_area,rank,rank_lo95,rank_hi95\n";
-  for (const RankEntry& r : result.ranking) rank << fmt::format("{},{},{},{},{}\n", r.tuner, r.area, r.rank, r.rank_lo, r.rank_hi);
+  rank << "scope,tuner,applicable,problems,ecdf_area,rank,rank_lo95,rank_hi95\n";
+  for (const RankEntry& r : result.ranking) {
+    if (!r.applicable) {
+      rank << fmt::format("{},{},0,{},,,,\n", r.scope, r.tuner, r.problems);
+      continue;
+    }
+    rank << fmt::format("{},{},1,{},{},{},{},{}\n", r.scope, r.tuner, r.problems, r.area, r.rank, r.rank_lo, r.rank_hi);
+  }
   WriteFileAtomically(out / "fixed_budget.csv", fb.str());
   WriteFileAtomically(out / "fixed_target.csv", ft.str());
   WriteFileAtomically(out / "ecdf.csv", ecdf.str());
   WriteFileAtomically(out / "ranking.csv", rank.str());
 }
 
-// IOHprofiler's format (docs/tuners.md#comparison-protocol): per tuner a folder with one .info
-// per problem ("function") and one .dat per (problem, dimension); a block per run with a line at
-// every improvement of best-so-far (noise-free J − J*) and at its last experiment.
+// IOHprofiler's format (docs/tuners.md#ioh-export), as IOHanalyzer's reader loads it: per
+// tuner a folder with one .info per problem ("function", funcId = the problem's stable id in
+// the suite, ProblemId) and one .dat per (problem, dimension); a block per run with a line at
+// every improvement of the best-so-far value and at its last experiment. Values are
+// J − J* with the shipped reference, floored at the reference's precision (a log axis shows
+// them; nothing below the precision is meaningful).
 void WriteIohExport(const CompareResult& result, const fs::path& out) {
   for (const std::string& tuner : result.tuners) {
-    for (std::size_t p = 0; p < result.problems.size(); ++p) {
-      const std::string& problem = result.problems[p];
-      const int id = static_cast<int>(p) + 1;
+    for (const std::string& problem : result.problems) {
+      const int id = ProblemId(problem);
       std::ostringstream info, dat;
       int dimension = 0;
       std::vector<std::string> entries;
@@ -112,19 +144,29 @@ void WriteIohExport(const CompareResult& result, const fs::path& out) {
         const CompareInstance& inst = result.instances[run.instance];
         if (run.tuner != tuner || inst.problem != problem || run.best_clean.empty()) continue;
         dimension = inst.dimension;
+        auto value = [&](double J) {
+          return std::max(J - inst.reference.J_star, inst.reference.precision);
+        };
         dat << "\"function evaluation\" \"best-so-far f(x)\"\n";
         double last = INFINITY;
+        std::size_t written = 0;
         for (std::size_t e = 0; e < run.best_clean.size(); ++e) {
-          const double f = run.best_clean[e] - inst.J_star;
-          if (f < last || e + 1 == run.best_clean.size()) dat << fmt::format("{} {:.10e}\n", e + 1, f);
+          if (!std::isfinite(run.best_clean[e])) continue;  // nothing finite yet
+          const double f = value(run.best_clean[e]);
+          if (f < last || e + 1 == run.best_clean.size()) {
+            dat << fmt::format("{} {:.10e}\n", e + 1, f);
+            ++written;
+          }
           last = std::min(last, f);
         }
-        entries.push_back(fmt::format("{}:{}|{:.10e}", inst.instance, run.best_clean.size(), run.best_clean.back() - inst.J_star));
+        if (written == 0) dat << fmt::format("{} {:.10e}\n", run.best_clean.size(), 1e300);  // never finite
+        const double final_f = std::isfinite(run.best_clean.back()) ? value(run.best_clean.back()) : 1e300;
+        entries.push_back(fmt::format("{}:{}|{:.10e}", inst.instance, run.best_clean.size(), final_f));
       }
       if (entries.empty()) continue;
       const std::string data = fmt::format("data_f{}_{}/IOHprofiler_f{}_DIM{}.dat", id, problem, id, dimension);
-      info << fmt::format("suite = 'tunebench', funcId = {}, funcName = '{}', DIM = {}, maximization = 'F', "
-                          "algId = '{}', algInfo = 'noise-free J - J*, evaluations = experiments'\n%\n{}, {}\n",
+      info << fmt::format("suite = \"tunebench\", funcId = {}, funcName = \"{}\", DIM = {}, maximization = F, "
+                          "algId = \"{}\", algInfo = \"noise-free J - J* of the best evaluated point floored at the reference precision; evaluations = experiments\"\n%\n{}, {}\n",
                           id, problem, dimension, tuner, data, fmt::join(entries, ", "));
       WriteFileAtomically(out / "ioh" / tuner / fmt::format("IOHprofiler_f{}_{}.info", id, problem), info.str());
       WriteFileAtomically(out / "ioh" / tuner / data, dat.str());
@@ -146,6 +188,10 @@ std::string Table(const CompareResult& result, const std::string& problem, const
     r << "| " << st.tuner << " |";
     for (const auto& b : st.fixed_budget) r << fmt::format(" {} [{}, {}] |", Num(b.median), Num(b.q25), Num(b.q75));
     for (const auto& t : st.fixed_target) {
+      if (t.gradable_runs == 0) {
+        r << " not gradable |";
+        continue;
+      }
       r << fmt::format(" {:.0f} % · {} [{}, {}] |", 100 * t.success_rate, Num(t.ert), Num(t.ert_lo95), Num(t.ert_hi95));
     }
     r << "\n";
@@ -184,28 +230,57 @@ std::string Summary(const CompareResult& result, const Config& config) {
                     UtcNow(), BuildInfo()["git_commit"].get<std::string>(), result.tuners.size(),
                     result.instances.size(), result.repetitions, result.budget, result.wall_seconds,
                     result.threads)
-     << "Every value is noise-free: the best noise-free J of the points a tuner evaluated (and, "
-        "in `recommended_*` columns, of the point it would hand over), whatever noise its "
-        "experiments carried. Gap = (J − J*)/(J(ρ0) − J*); J* is the cached ground truth "
-        "(`truth.csv`) or the best noise-free J of any run if lower. ERT follows COCO: "
-        "experiments spent until the target or until the run stopped, over successes.\n\n";
+     << "Every value is noise-free and graded on what a user would get: the noise-free J of the "
+        "tuner's recommendation after each experiment (formed from those experiments), whatever "
+        "noise its experiments carried; `oracle_*` columns hold the best noise-free J among the "
+        "points it evaluated, which a tuner cannot know under noise. Gap = (J − J*)/(J_ref − J*) "
+        "with the instance's fixed reference (`reference.csv`): J_ref the median J over a seeded "
+        "design in the start box, J* from the reference campaign, the same in every study. "
+        "Targets 10^2 … 10^-8 (51); those finer than an instance's precision are not gradable "
+        "there and left out. ERT follows COCO (experiments spent until the target or until the "
+        "run stopped, over successes); the ECDFs use COCO's simulated restarts for runs that "
+        "stopped early.\n\n";
   for (const std::string& n : result.notes) md << "- " << n << "\n";
+  if (!result.beaters.empty()) {
+    md << fmt::format("- **{} run(s) beat the reference by more than its precision** (`beaten_reference.csv`; "
+                      "fold them into a new reference version with `tunebench reference fold`):",
+                      result.beaters.size());
+    for (const ReferenceBeater& b : result.beaters) {
+      const CompareInstance& inst = result.instances[b.instance];
+      md << fmt::format(" {} on {} instance {} repetition {}: J = {:.10g} < J* = {:.10g} at {};", b.tuner,
+                        inst.problem, inst.instance, b.repetition, b.J, inst.reference.J_star,
+                        Gains(inst.reference.names, b.rho));
+    }
+    md << "\n";
+  }
   if (!result.skipped.empty()) md << "Not run: " << fmt::format("{}", fmt::join(result.skipped, "; ")) << ".\n\n";
-  md << "![Convergence per problem](convergence.png)\n\n![Runtime ECDF per dimension](ecdf.png)\n\n"
-     << "## Ranking\n\nBy the area under the runtime ECDF over all problems and the 41 targets "
-        "10^0 … 10^-8 (log experiments; 1 = every target at once); rank intervals by resampling "
-        "problem instances.\n\n| rank | tuner | ECDF area | rank 95 % |\n|---|---|---|---|\n";
+  md << "\n![Convergence per problem](convergence.png)\n\n![Runtime ECDF per dimension](ecdf.png)\n\n"
+     << "## Ranking\n\nBy the exact area under the runtime ECDF of the recommendations, pooled over "
+        "a scope's problems and their gradable targets (log experiments; 1 = every target at "
+        "once); only tuners that ran every problem of the scope are ranked (common ground); rank "
+        "intervals by resampling base instances (a noise variant moves with its instance).\n";
+  std::string scope;
   for (const RankEntry& r : result.ranking) {
+    if (r.scope != scope) {
+      scope = r.scope;
+      md << fmt::format("\n### {}\n\n| rank | tuner | ECDF area | rank 95 % |\n|---|---|---|---|\n", scope);
+    }
+    if (!r.applicable) {
+      md << fmt::format("| n/a | {} | not applicable: ran {} of the scope's problems | |\n", r.tuner, r.problems);
+      continue;
+    }
     md << fmt::format("| {:.0f} | {} | {:.3f} | [{:.0f}, {:.0f}] |\n", r.rank, r.tuner, r.area, r.rank_lo, r.rank_hi);
   }
   for (const std::string& problem : result.problems) {
     md << "\n## " << problem << "\n\n";
     for (const CompareInstance& inst : result.instances) {
       if (inst.problem != problem) continue;
-      md << fmt::format("- instance {}: dimension {}, J* = {:.6g} ({}{}), λ = {:.6g}{}\n", inst.instance,
-                        inst.dimension, inst.J_star, inst.truth.procedure, inst.truth.from_cache ? ", cached" : "",
-                        inst.setup->lambda.value,
-                        inst.noise_sigma > 0 ? fmt::format(", noise σ = {:.3g}", inst.noise_sigma) : "");
+      const InstanceReference& ref = inst.reference;
+      md << fmt::format("- instance {}: dimension {}, J_ref = {:.6g}, J* = {:.10g} ± {:.2g} ({}; confirmed "
+                        "by {} of {} methods; finest gradable gap {:.2g}), λ = {:.6g}{}\n",
+                        inst.instance, inst.dimension, ref.J_ref, ref.J_star, ref.precision, ref.source,
+                        ref.confirmed_by, ref.methods.size(), inst.gap_precision(), inst.setup->lambda.value,
+                        inst.noise_sigma > 0 ? fmt::format(", noise σ = {:.3g} rad, rad/s", inst.noise_sigma) : "");
     }
     md << "\n" << Table(result, problem, config);
   }
@@ -214,7 +289,8 @@ std::string Summary(const CompareResult& result, const Config& config) {
         "problem the gentlest tuner first. No problem declares a safe region yet.\n\n"
      << CostTable(result)
      << "\nFiles: `runs.csv`, `curves.csv` (per experiment), `fixed_budget.csv`, `fixed_target.csv`, "
-        "`ecdf.csv` (per problem and pooled per dimension), `ranking.csv`, `truth.csv`, `ioh/` "
+        "`ecdf.csv` (per problem and pooled per dimension), `ranking.csv`, `reference.csv`, "
+        "`beaten_reference.csv`, `ioh/` "
         "(IOHprofiler format for IOHanalyzer); figures `convergence`, `ecdf` (.pdf, .png).\n";
   return md.str();
 }
@@ -235,11 +311,14 @@ void WriteCompareResults(const CompareResult& result, const Config& config,
   manifest["problems"] = result.problems;
   nlohmann::json instances = nlohmann::json::array();
   for (const CompareInstance& inst : result.instances) {
-    instances.push_back({{"problem", inst.problem}, {"instance", inst.instance}, {"J_star", inst.J_star},
+    instances.push_back({{"problem", inst.problem}, {"instance", inst.instance},
+                         {"J_ref", inst.reference.J_ref}, {"J_star", inst.reference.J_star},
+                         {"precision", inst.reference.precision}, {"reference", inst.reference.source},
                          {"lambda", inst.setup->lambda.value}, {"noise_sigma", inst.noise_sigma},
-                         {"truth_key", inst.truth.key}});
+                         {"instance_key", inst.reference.key}});
   }
   manifest["instances"] = instances;
+  manifest["reference_version"] = ShippedReferenceVersion();
   manifest["repetitions"] = result.repetitions;
   manifest["budget"] = result.budget;
   manifest["threads"] = result.threads;

@@ -38,12 +38,7 @@ namespace fs = std::filesystem;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::uint64_t Mix(const std::string& text, int instance) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return StreamSeed(h, static_cast<std::uint64_t>(instance));
+  return StreamSeed(Fnv1a64(text), static_cast<std::uint64_t>(instance));
 }
 
 // Runs the tuner's experiments and, beside each, what the grading needs: the noise-free trace
@@ -90,49 +85,52 @@ class GradingRunner final : public ExperimentRunner {
   mutable int diverged_ = 0;
 };
 
-// After every experiment: the best noise-free J of the evaluated points (COCO's record) and the
-// noise-free J of the recommendation — the point the tuner would hand over (Problem::Recommend:
-// IFT's iterate, CMA-ES's mean, BO's posterior-mean minimiser, ...), or its best measured point
-// when it never recommends (Nevergrad's grading). A recommendation is graded lazily, after the
-// next experiment: at gains an un-injected experiment of the run has already used (that one
-// included; Ceres's and IFT's iterates mostly are), by that experiment's noise-free J — the
-// clean simulation is deterministic, so these are the bits a new run would give; otherwise by
-// one uncounted noise-free run, remembered too (Finish() grades the last one).
+// After every experiment e: the noise-free J of the recommendation formed from experiments
+// 1 … e — the point the tuner would hand over (Problem::Recommend: IFT's iterate, CMA-ES's mean,
+// BO's posterior-mean minimiser, ...), or its best measured point while it never recommends
+// (Nevergrad's grading) — and the best noise-free J of the evaluated points (the oracle view).
+// A tuner recommends after an experiment, before the next one, so entry e is settled when
+// experiment e + 1 arrives (or at Finish): at gains an un-injected experiment of the run has
+// used (that one included; Ceres's and IFT's iterates mostly are), by that experiment's
+// noise-free J — the clean simulation is deterministic, so these are the bits a new run would
+// give; otherwise by one uncounted noise-free run, remembered too.
 class Recorder final : public ExperimentObserver {
  public:
   Recorder(const GradingRunner& runner, const StudySetup& setup) : runner_(runner), setup_(setup) {}
   void OnExperiment(const ExperimentRecord& r) override {
     const double clean = runner_.last_clean_J();
     if (!r.injected) graded_.emplace(Key(r.rho), clean);
-    best_clean_ = std::min(best_clean_, clean);
-    if (pending_) {
-      recommended_clean_ = Grade(recommended_);
-      pending_ = false;
-    } else if (!explicit_ && !r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
+    Settle();
+    if (clean < best_clean_) {
+      best_clean_ = clean;
+      best_rho = r.rho;
+    }
+    if (!r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
       best_measured_ = r.J;
-      recommended_clean_ = clean;
-      recommended_ = r.rho;
+      best_measured_clean_ = clean;
+      best_measured_rho_ = r.rho;
     }
     best.push_back(best_clean_);
-    recommended.push_back(recommended_clean_);
+    recommended.push_back(best_measured_clean_);  // provisional: settled by the next event
+    open_ = true;
   }
   void OnRecommendation(const GainVector& rho) override {
     explicit_ = true;
-    if (recommended_.size() == rho.size() && recommended_ == rho) return;
-    recommended_ = rho;
-    pending_ = true;
+    recommendation_ = rho;
   }
-  // Grades a recommendation made after the last experiment (as of that experiment).
-  void Finish() {
-    if (!pending_ || recommended.empty()) return;
-    recommended_clean_ = Grade(recommended_);
-    recommended.back() = recommended_clean_;
-    pending_ = false;
-  }
+  // Settles the last entry (a recommendation made after the last experiment counts for it).
+  void Finish() { Settle(); }
+  // The recommendation at the end: the tuner's, or its best measured point.
+  GainVector final_recommendation() const { return explicit_ ? recommendation_ : best_measured_rho_; }
   std::vector<double> best, recommended;
-  GainVector recommended_;
+  GainVector best_rho;
 
  private:
+  void Settle() {
+    if (!open_) return;
+    open_ = false;
+    if (explicit_) recommended.back() = Grade(recommendation_);
+  }
   // The gains' bits: equal keys, equal inputs to the deterministic clean simulation.
   static std::string Key(const GainVector& rho) {
     return std::string(reinterpret_cast<const char*>(rho.data()),
@@ -149,8 +147,9 @@ class Recorder final : public ExperimentObserver {
   // Noise-free J by gains, of the run's experiments and graded recommendations (≤ budget +
   // recommendations entries).
   std::unordered_map<std::string, double> graded_;
-  double best_clean_ = kInf, best_measured_ = kInf, recommended_clean_ = kInf;
-  bool explicit_ = false, pending_ = false;
+  double best_clean_ = kInf, best_measured_ = kInf, best_measured_clean_ = kInf;
+  GainVector recommendation_, best_measured_rho_;
+  bool explicit_ = false, open_ = false;
 };
 
 CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::string& tuner, int r,
@@ -187,7 +186,9 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
   run.experiment_seconds = grading->seconds();
   run.best_clean = recorder.best;
   run.recommended_clean = recorder.recommended;
-  run.recommended = recorder.recommended_.size() ? recorder.recommended_ : start;
+  const GainVector final_recommendation = recorder.final_recommendation();
+  run.recommended = final_recommendation.size() ? final_recommendation : start;
+  run.best_rho = recorder.best_rho.size() ? recorder.best_rho : start;
   run.diverged = grading->diverged();
   run.peak_error = grading->peak_error();
   run.peak_torque = grading->peak_torque();
@@ -229,11 +230,12 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
       inst.instance = i;
       Config c = InstanceConfig(p, i, lambda[p.base]);
       c.compare = config.compare;
-      c.tuner.ift = config.tuner.ift;
-      c.tuner.nlopt = config.tuner.nlopt;
-      c.tuner.ceres = config.tuner.ceres;
-      c.tuner.spsa = config.tuner.spsa;
-      c.tuner.random = config.tuner.random;
+      // Every tuner table of the user's config reaches the instance; the instance keeps its
+      // gain space and ρ0 (the problem's), and compare sets budget and seed per run.
+      Config::Tuner tuner = config.tuner;
+      tuner.gains = c.tuner.gains;
+      tuner.initial_gains = c.tuner.initial_gains;
+      c.tuner = std::move(tuner);
       inst.setup = std::make_shared<const StudySetup>(BuildSetup(c));
       out.push_back(std::move(inst));
     }
@@ -273,14 +275,21 @@ void ChooseTuners(const Config& config, CompareResult* result) {
   if (result->tuners.empty()) throw ConfigError("compare: no tuner can tune these problems");
 }
 
-void GroundTruths(CompareResult* result, const CompareOptions& options) {
-  const ProgressCallback progress = TerminalProgress("ground truth");
+// The fixed scale of every instance: the shipped reference (noise variants share their base
+// problem's), or a local campaign cached in the truth folder.
+void References(CompareResult* result, const CompareOptions& options) {
+  const ProgressCallback progress = TerminalProgress("references");
   int done = 0;
   for (CompareInstance& inst : result->instances) {
     std::string note;
-    inst.truth = CachedGroundTruth(inst.setup->config, options.truth_dir, result->threads,
-                                   options.refresh_truth, &note);
+    inst.reference = ResolveReference(inst.base, inst.instance, inst.setup->config, options.truth_dir,
+                                      result->threads, options.refresh_truth, &note);
     if (!note.empty()) result->notes.push_back(note);
+    if (inst.reference.names != inst.setup->gains.names) {
+      throw ConfigError(fmt::format("the reference of {} instance {} names the gains [{}], the instance [{}]",
+                                    inst.problem, inst.instance, fmt::join(inst.reference.names, ", "),
+                                    fmt::join(inst.setup->gains.names, ", ")));
+    }
     if (progress) progress(++done, static_cast<int>(result->instances.size()));
   }
 }
@@ -307,7 +316,8 @@ JobList BuildJobs(const Config& config, const CompareResult& result) {
   list.seeds.resize(result.instances.size());
   for (std::size_t k = 0; k < result.instances.size(); ++k) {
     const CompareInstance& inst = result.instances[k];
-    list.seeds[k] = inst.problem == "config" ? 0 : Mix(inst.base, inst.instance);
+    // A noise variant is its own problem: its own starts and noise seeds (not its base's).
+    list.seeds[k] = inst.problem == "config" ? 0 : Mix(inst.problem, inst.instance);
     for (int r = 0; r < R; ++r) {  // every tuner gets the same starts
       Random rng(StreamSeed(config.compare.seed ^ list.seeds[k], static_cast<std::uint64_t>(r)));
       list.starts[k].push_back(inst.setup->gains.DrawStart(rng));
@@ -394,6 +404,12 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
         run.best_clean = FromNumbers(r.at("best_clean"));
         run.recommended_clean = FromNumbers(r.at("recommended_clean"));
         run.recommended = ToGains(r.at("recommended").get<std::vector<double>>());
+        run.best_rho = ToGains(r.at("best_rho").get<std::vector<double>>());
+        const std::size_t curve = run.best_clean.size();
+        if (run.recommended_clean.size() != curve || curve > static_cast<std::size_t>(result->budget) ||
+            run.recommended.size() != inst.setup->gains.size() || run.best_rho.size() != inst.setup->gains.size()) {
+          throw std::runtime_error(fmt::format("run {}: its curves or gains do not fit this study", i));
+        }
         run.experiments = r.at("experiments").get<int>();
         run.reason = r.at("reason").get<std::string>();
         run.message = r.at("message").get<std::string>();
@@ -418,22 +434,29 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
   }
 }
 
-// J* per instance: the truth, or the best noise-free J of any run if lower (COCO's practice).
-void FinalJStar(CompareResult* result) {
-  for (CompareInstance& inst : result->instances) inst.J_star = inst.truth.J_star;
+// Points below J* − precision: reported (the reference is never lowered by a study).
+void FindBeaters(CompareResult* result) {
   for (const CompareRun& run : result->runs) {
-    double& J_star = result->instances[run.instance].J_star;
-    if (!run.best_clean.empty()) J_star = std::min(J_star, run.best_clean.back());
+    const CompareInstance& inst = result->instances[run.instance];
+    const double floor = inst.reference.J_star - inst.reference.precision;
+    if (!run.best_clean.empty() && run.best_clean.back() < floor) {
+      result->beaters.push_back({run.instance, run.tuner, run.repetition, run.best_rho, run.best_clean.back()});
+    }
   }
 }
 
+// The q-quantile with linear interpolation; +∞ values sort last and an interpolation that
+// touches one is +∞ (never ∞ − ∞).
 double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
+  if (v.empty()) return kInf;
   std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
+  const double pos = q * static_cast<double>(v.size() - 1);
   const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - lo) * (v[hi] - v[lo]);
+  const double w = pos - static_cast<double>(lo);
+  if (w == 0 || v[lo] == v[hi]) return v[lo];
+  if (!std::isfinite(v[hi])) return kInf;
+  return v[lo] + w * (v[hi] - v[lo]);
 }
 
 }  // namespace
@@ -449,9 +472,10 @@ std::vector<int> Budgets(const Config& config) {
 
 namespace {
 
+// The primary record: the recommendation's gap after each experiment.
 CocoRun ToCoco(const CompareResult& result, const CompareRun& run) {
   CocoRun c;
-  for (double J : run.best_clean) c.gap.push_back(result.Gap(run, J));
+  for (double J : run.recommended_clean) c.gap.push_back(result.Gap(run, J));
   return c;
 }
 
@@ -461,31 +485,72 @@ double At(const std::vector<double>& curve, int b) {
   return curve[static_cast<std::size_t>(std::min<int>(b, static_cast<int>(curve.size())) - 1)];
 }
 
-TunerStatistics Statistics(const CompareResult& result, const std::vector<const CompareRun*>& runs,
-                           const Config& config, Random& boot) {
-  TunerStatistics st;
-  std::vector<CocoRun> coco;
-  for (const CompareRun* run : runs) coco.push_back(ToCoco(result, *run));
-  for (const int b : Budgets(config)) {
-    std::vector<double> gaps, rec;
-    for (const CompareRun* run : runs) {
-      gaps.push_back(result.Gap(*run, At(run->best_clean, b)));
-      rec.push_back(result.Gap(*run, At(run->recommended_clean, b)));
+// Clusters of the runs (by base instance) for a bootstrap: resampling clusters keeps a noise
+// variant with its instance and the repetitions of one instance together.
+std::vector<std::vector<const CompareRun*>> Clusters(const CompareResult& result,
+                                                     const std::vector<const CompareRun*>& runs) {
+  std::vector<std::string> names;
+  std::vector<std::vector<const CompareRun*>> out;
+  for (const CompareRun* run : runs) {
+    const std::string name = result.instances[run->instance].cluster();
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) {
+      names.push_back(name);
+      out.push_back({run});
+    } else {
+      out[static_cast<std::size_t>(it - names.begin())].push_back(run);
     }
-    st.fixed_budget.push_back({b, Quantile(gaps, 0.5), Quantile(gaps, 0.25), Quantile(gaps, 0.75), Quantile(rec, 0.5)});
+  }
+  return out;
+}
+
+bool Gradable(const CompareResult& result, const CompareRun& run, double target) {
+  return target >= result.instances[run.instance].gap_precision();
+}
+
+TunerStatistics Statistics(const CompareResult& result, const std::vector<const CompareRun*>& runs,
+                           const std::vector<EcdfContribution>& contributions, const Config& config,
+                           Random& boot) {
+  TunerStatistics st;
+  for (const int b : Budgets(config)) {
+    std::vector<double> rec, oracle;
+    for (const CompareRun* run : runs) {
+      rec.push_back(result.Gap(*run, At(run->recommended_clean, b)));
+      oracle.push_back(result.Gap(*run, At(run->best_clean, b)));
+    }
+    st.fixed_budget.push_back({b, Quantile(rec, 0.5), Quantile(rec, 0.25), Quantile(rec, 0.75), Quantile(oracle, 0.5)});
   }
   for (double target : config.compare.targets) {
-    std::vector<double> bootstrap;
-    for (int s = 0; s < 1000; ++s) {
-      std::vector<CocoRun> resample;
-      for (std::size_t i = 0; i < coco.size(); ++i) resample.push_back(coco[static_cast<std::size_t>(boot.Uniform() * coco.size()) % coco.size()]);
-      bootstrap.push_back(ExpectedRunningTime(resample, target));
+    std::vector<const CompareRun*> gradable;
+    for (const CompareRun* run : runs) {
+      if (Gradable(result, *run, target)) gradable.push_back(run);
     }
-    const double hits = static_cast<double>(std::count_if(coco.begin(), coco.end(), [&](const CocoRun& c) { return HitAt(c, target) > 0; }));
-    st.fixed_target.push_back({target, hits / coco.size(), ExpectedRunningTime(coco, target),
-                               Quantile(bootstrap, 0.025), Quantile(bootstrap, 0.975)});
+    TunerStatistics::AtTarget at{target, static_cast<int>(gradable.size()), 0, kInf, kInf, kInf};
+    if (!gradable.empty()) {
+      std::vector<CocoRun> coco;
+      for (const CompareRun* run : gradable) coco.push_back(ToCoco(result, *run));
+      const auto clusters = Clusters(result, gradable);
+      std::vector<double> bootstrap;
+      for (int s = 0; s < 1000; ++s) {
+        std::vector<CocoRun> resample;
+        for (std::size_t c = 0; c < clusters.size(); ++c) {
+          for (const CompareRun* run : clusters[static_cast<std::size_t>(boot.Uniform() * clusters.size()) % clusters.size()]) {
+            resample.push_back(ToCoco(result, *run));
+          }
+        }
+        bootstrap.push_back(ExpectedRunningTime(resample, target));
+      }
+      const double hits = static_cast<double>(std::count_if(coco.begin(), coco.end(), [&](const CocoRun& c) { return HitAt(c, target) > 0; }));
+      at.success_rate = hits / coco.size();
+      at.ert = ExpectedRunningTime(coco, target);
+      at.ert_lo95 = Quantile(bootstrap, 0.025);
+      at.ert_hi95 = Quantile(bootstrap, 0.975);
+    }
+    st.fixed_target.push_back(at);
   }
-  st.ecdf = RuntimeEcdf(coco, result.targets, config.compare.budget);
+  std::vector<const EcdfContribution*> mine;
+  for (const CompareRun* run : runs) mine.push_back(&contributions[static_cast<std::size_t>(run - result.runs.data())]);
+  st.ecdf = RuntimeEcdf(mine, config.compare.budget);
   for (const CompareRun* run : runs) {
     st.wall_seconds += run->wall_seconds;
     st.experiment_seconds += run->experiment_seconds;
@@ -496,49 +561,136 @@ TunerStatistics Statistics(const CompareResult& result, const std::vector<const 
   return st;
 }
 
-// Ranks by the area under the ECDF pooled over every problem; intervals by resampling the
-// problem instances (with replacement) 500 times.
-void Rank(const Config& config, CompareResult* result, Random& boot) {
-  const std::size_t K = result->instances.size();
-  auto areas = [&](const std::vector<std::size_t>& picks) {
-    std::vector<double> out;
-    for (const std::string& tuner : result->tuners) {
-      std::vector<CocoRun> coco;
-      for (std::size_t k : picks) {
-        for (const CompareRun& run : result->runs) {
-          if (run.instance == k && run.tuner == tuner) coco.push_back(ToCoco(*result, run));
+// Every run's share of the runtime ECDFs: its recommendation's hits over the targets its
+// instance can grade, with simulated restarts drawn from the same tuner's runs on the same
+// instance. A run's seed is its identity (problem, instance, tuner, repetition), so a run has
+// the same share in every study that holds its repetitions.
+std::vector<EcdfContribution> Contributions(const CompareResult& result, const Config& config) {
+  EcdfRuns in;
+  std::vector<std::string> groups;
+  for (const CompareRun& run : result.runs) {
+    const CompareInstance& inst = result.instances[run.instance];
+    const std::string group = fmt::format("{}#{}#{}", inst.problem, inst.instance, run.tuner);
+    auto it = std::find(groups.begin(), groups.end(), group);
+    if (it == groups.end()) it = groups.insert(groups.end(), group);
+    std::vector<double> targets;
+    for (double t : result.targets) {
+      if (Gradable(result, run, t)) targets.push_back(t);
+    }
+    in.Add(ToCoco(result, run), static_cast<int>(it - groups.begin()), std::move(targets),
+           StreamSeed(Fnv1a64(group), static_cast<std::uint64_t>(run.repetition)));
+  }
+  return EcdfContributions(in, config.compare.budget);
+}
+
+// Ranks per scope ("all problems", each dimension) by the area under the ECDF pooled over the
+// scope's problems, among the tuners that ran every problem of the scope (common ground); the
+// others are listed as not applicable. Intervals by resampling the scope's clusters (base
+// instances) with replacement 500 times.
+void Rank(const Config& config, const std::vector<EcdfContribution>& contributions,
+          CompareResult* result, Random& boot) {
+  std::vector<std::pair<std::string, std::vector<std::string>>> scopes = {{"all problems", result->problems}};
+  std::vector<int> dims;
+  for (const CompareInstance& inst : result->instances) {
+    if (std::find(dims.begin(), dims.end(), inst.dimension) == dims.end()) dims.push_back(inst.dimension);
+  }
+  std::sort(dims.begin(), dims.end());
+  if (dims.size() > 1) {
+    for (int d : dims) {
+      std::vector<std::string> problems;
+      for (const std::string& p : result->problems) {
+        for (const CompareInstance& inst : result->instances) {
+          if (inst.problem == p && inst.dimension == d) {
+            problems.push_back(p);
+            break;
+          }
         }
       }
-      out.push_back(coco.empty() ? 0.0 : EcdfArea(RuntimeEcdf(coco, result->targets, config.compare.budget)));
+      scopes.emplace_back(fmt::format("dimension {}", d), problems);
     }
-    return out;
-  };
-  auto ranks = [&](const std::vector<double>& a) {
-    std::vector<double> r(a.size());
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      r[i] = 1;
-      for (std::size_t j = 0; j < a.size(); ++j) r[i] += a[j] > a[i] ? 1 : 0;
+  }
+  for (const auto& [scope, problems] : scopes) {
+    auto in_scope = [&](const CompareRun& run) {
+      return std::find(problems.begin(), problems.end(), result->instances[run.instance].problem) != problems.end();
+    };
+    std::vector<std::string> clusters;
+    for (const CompareInstance& inst : result->instances) {
+      if (std::find(problems.begin(), problems.end(), inst.problem) != problems.end() &&
+          std::find(clusters.begin(), clusters.end(), inst.cluster()) == clusters.end()) {
+        clusters.push_back(inst.cluster());
+      }
     }
-    return r;
-  };
-  std::vector<std::size_t> all(K);
-  for (std::size_t k = 0; k < K; ++k) all[k] = k;
-  const std::vector<double> area = areas(all), rank = ranks(area);
-  std::vector<std::vector<double>> samples(result->tuners.size());
-  for (int s = 0; s < 500; ++s) {
-    std::vector<std::size_t> picks;
-    for (std::size_t k = 0; k < K; ++k) picks.push_back(static_cast<std::size_t>(boot.Uniform() * K) % K);
-    const std::vector<double> r = ranks(areas(picks));
-    for (std::size_t t = 0; t < r.size(); ++t) samples[t].push_back(r[t]);
+    std::vector<std::string> ranked;
+    for (const std::string& tuner : result->tuners) {
+      int ran = 0;
+      for (const std::string& p : problems) {
+        bool has = false;
+        for (const CompareRun& run : result->runs) has = has || (run.tuner == tuner && result->instances[run.instance].problem == p);
+        ran += has ? 1 : 0;
+      }
+      if (ran == static_cast<int>(problems.size())) {
+        ranked.push_back(tuner);
+      } else {
+        RankEntry na;
+        na.scope = scope;
+        na.tuner = tuner;
+        na.applicable = false;
+        na.problems = ran;
+        result->ranking.push_back(na);
+      }
+    }
+    // Per tuner and cluster: the runs' contributions (a cluster drawn twice counts twice).
+    std::vector<std::vector<std::vector<const EcdfContribution*>>> by(ranked.size(), std::vector<std::vector<const EcdfContribution*>>(clusters.size()));
+    for (std::size_t i = 0; i < result->runs.size(); ++i) {
+      const CompareRun& run = result->runs[i];
+      if (!in_scope(run)) continue;
+      const auto t = std::find(ranked.begin(), ranked.end(), run.tuner);
+      if (t == ranked.end()) continue;
+      const auto c = std::find(clusters.begin(), clusters.end(), result->instances[run.instance].cluster());
+      by[static_cast<std::size_t>(t - ranked.begin())][static_cast<std::size_t>(c - clusters.begin())].push_back(&contributions[i]);
+    }
+    auto areas = [&](const std::vector<std::size_t>& picks) {
+      std::vector<double> out;
+      for (std::size_t t = 0; t < ranked.size(); ++t) {
+        std::vector<const EcdfContribution*> pooled;
+        for (std::size_t c : picks) pooled.insert(pooled.end(), by[t][c].begin(), by[t][c].end());
+        out.push_back(pooled.empty() ? 0.0 : EcdfArea(RuntimeEcdf(pooled, config.compare.budget)));
+      }
+      return out;
+    };
+    auto ranks = [](const std::vector<double>& a) {
+      std::vector<double> r(a.size());
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        r[i] = 1;
+        for (std::size_t j = 0; j < a.size(); ++j) r[i] += a[j] > a[i] ? 1 : 0;
+      }
+      return r;
+    };
+    std::vector<std::size_t> all(clusters.size());
+    for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
+    const std::vector<double> area = areas(all), rank = ranks(area);
+    std::vector<std::vector<double>> samples(ranked.size());
+    for (int s = 0; s < 500 && !clusters.empty(); ++s) {
+      std::vector<std::size_t> picks;
+      for (std::size_t k = 0; k < clusters.size(); ++k) picks.push_back(static_cast<std::size_t>(boot.Uniform() * clusters.size()) % clusters.size());
+      const std::vector<double> r = ranks(areas(picks));
+      for (std::size_t t = 0; t < r.size(); ++t) samples[t].push_back(r[t]);
+    }
+    std::vector<RankEntry> entries;
+    for (std::size_t t = 0; t < ranked.size(); ++t) {
+      entries.push_back({scope, ranked[t], true, static_cast<int>(problems.size()), area[t], rank[t],
+                         Quantile(samples[t], 0.025), Quantile(samples[t], 0.975)});
+    }
+    std::stable_sort(entries.begin(), entries.end(), [](const RankEntry& a, const RankEntry& b) { return a.rank < b.rank; });
+    // Ranked tuners first, then the scope's not-applicable ones (already appended above).
+    auto first_na = std::find_if(result->ranking.begin(), result->ranking.end(), [&](const RankEntry& e) { return e.scope == scope; });
+    result->ranking.insert(first_na, entries.begin(), entries.end());
   }
-  for (std::size_t t = 0; t < result->tuners.size(); ++t) {
-    result->ranking.push_back({result->tuners[t], area[t], rank[t], Quantile(samples[t], 0.025), Quantile(samples[t], 0.975)});
-  }
-  std::sort(result->ranking.begin(), result->ranking.end(), [](const RankEntry& a, const RankEntry& b) { return a.rank < b.rank; });
 }
 
 void AllStatistics(const Config& config, CompareResult* result) {
   Random boot(StreamSeed(config.compare.seed, 0xB007ULL));
+  const std::vector<EcdfContribution> contributions = Contributions(*result, config);
   for (const std::string& problem : result->problems) {
     for (const std::string& tuner : result->tuners) {
       std::vector<const CompareRun*> mine;
@@ -546,7 +698,7 @@ void AllStatistics(const Config& config, CompareResult* result) {
         if (run.tuner == tuner && result->instances[run.instance].problem == problem) mine.push_back(&run);
       }
       if (mine.empty()) continue;
-      TunerStatistics st = Statistics(*result, mine, config, boot);
+      TunerStatistics st = Statistics(*result, mine, contributions, config, boot);
       st.problem = problem;
       st.tuner = tuner;
       result->statistics.push_back(std::move(st));
@@ -564,20 +716,21 @@ void AllStatistics(const Config& config, CompareResult* result) {
         if (run.tuner == tuner && result->instances[run.instance].dimension == d) mine.push_back(&run);
       }
       if (mine.empty()) continue;
-      TunerStatistics st = Statistics(*result, mine, config, boot);
+      TunerStatistics st = Statistics(*result, mine, contributions, config, boot);
       st.problem = fmt::format("dimension {}", d);
       st.tuner = tuner;
       result->pooled.emplace_back(st.problem, std::move(st));
     }
   }
-  Rank(config, result, boot);
+  Rank(config, contributions, result, boot);
 }
 
 }  // namespace
 
 double CompareResult::Gap(const CompareRun& run, double J) const {
-  const double J_star = instances[run.instance].J_star;
-  return (J - J_star) / (run.J0 - J_star);
+  const InstanceReference& ref = instances[run.instance].reference;
+  if (!(J < kInf)) return kInf;  // no finite J (yet): worse than every target
+  return (J - ref.J_star) / (ref.J_ref - ref.J_star);
 }
 
 CompareResult RunCompareStudy(const Config& config, const CompareOptions& options) {
@@ -599,7 +752,7 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
                            "repetitions × {} experiments\n",
                            result.tuners.size(), result.instances.size(), result.problems.size(),
                            result.repetitions, result.budget);
-  GroundTruths(&result, options);
+  References(&result, options);
   const JobList jobs = BuildJobs(config, result);
   if (!options.merge_dirs.empty()) {
     ReadShards(jobs, options, &result);
@@ -610,7 +763,7 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
     result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
   }
-  FinalJStar(&result);
+  FindBeaters(&result);
   AllStatistics(config, &result);
   result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
@@ -626,6 +779,7 @@ static nlohmann::json ShardRunsJson(const CompareResult& result) {
                     {"best_clean", Numbers(run.best_clean)},
                     {"recommended_clean", Numbers(run.recommended_clean)},
                     {"recommended", std::vector<double>(run.recommended.data(), run.recommended.data() + run.recommended.size())},
+                    {"best_rho", std::vector<double>(run.best_rho.data(), run.best_rho.data() + run.best_rho.size())},
                     {"experiments", run.experiments}, {"reason", run.reason}, {"message", run.message},
                     {"wall_seconds", run.wall_seconds}, {"experiment_seconds", run.experiment_seconds},
                     {"diverged", run.diverged}, {"peak_error", run.peak_error}, {"peak_torque", run.peak_torque}});

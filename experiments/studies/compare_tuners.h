@@ -1,13 +1,15 @@
-// `tunebench compare`: tuners × problem instances × repetitions on one experiment budget, graded
-// the way COCO/BBOB and IOHprofiler grade optimisers (experiments/studies/coco.h).
+// `tunebench compare`: tuners × problem instances × repetitions on one budget, graded the way
+// COCO/BBOB, IOHprofiler and Nevergrad grade optimisers (experiments/studies/coco.h,
+// docs/tuners.md#grading).
 //
-// What a run is graded on is what a user would get: the noise-free J of the points the tuner
-// evaluated (computed beside every noisy experiment, not charged to the tuner and not visible to
-// it) and of its recommendation (the point it would hand over: the best it measured). J* per
-// instance is the cached ground truth (experiments/suite/truth.h), lowered to the best noise-free
-// J of any run if that is lower. Beside speed, every run reports what a real plant would suffer
-// while being tuned: diverged experiments, the worst constraint error and the peak torque over
-// every experiment it ran.
+// What a run is graded on is what a user would get: the noise-free J of its recommendation
+// (the point it would hand over after B experiments, formed from those B), computed beside the
+// noisy experiments, not charged to the tuner and not visible to it. The best noise-free J of
+// the points it evaluated is kept beside it as the oracle view. Every gap is
+// (J − J*)/(J_ref − J*) with J_ref and J* the instance's reference (experiments/suite/
+// reference.h): fixed before any run and the same in every study, never lowered by one; a run
+// below J* − precision is reported. Beside speed, every run reports what a real plant would
+// suffer while being tuned: diverged experiments, the worst constraint error and peak torque.
 //
 // Two modes: a suite (--suite NAME, or --problems with --instances) of named problems; or, with
 // neither, the single problem of the configuration (its scenario, controller and gains),
@@ -20,10 +22,12 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
 #include "experiments/studies/coco.h"
-#include "experiments/suite/truth.h"
+#include "experiments/suite/reference.h"
 
 namespace tunebench {
 
@@ -43,15 +47,18 @@ struct CompareOptions {
   std::vector<std::string> merge_dirs;
 };
 
-// One (problem, instance) of the study, with its set-up and ground truth.
+// One (problem, instance) of the study, with its set-up and reference.
 struct CompareInstance {
   std::string problem, base;
   int instance = 1;
   int dimension = 0;
   double noise_sigma = 0;
   std::shared_ptr<const StudySetup> setup;
-  GroundTruth truth;
-  double J_star = 0;  // min(truth, best noise-free J of any run)
+  InstanceReference reference;  // J_ref, J*, precision: the instance's fixed scale
+  // The rank bootstrap's cluster: base problem and instance (a noise variant moves with it).
+  std::string cluster() const { return fmt::format("{}#{}", base, instance); }
+  // The finest gap this instance can grade: targets below it are "not gradable".
+  double gap_precision() const { return reference.GapPrecision(); }
 };
 
 // One tuner run on one instance.
@@ -61,9 +68,12 @@ struct CompareRun {
   int repetition = 0;
   GainVector rho0;
   double J0 = 0;                        // noise-free J(ρ0), not charged to the tuner
-  std::vector<double> best_clean;       // best noise-free J of evaluated points, per experiment
-  std::vector<double> recommended_clean;  // noise-free J of the recommendation, per experiment
-  GainVector recommended;               // the final recommendation (best measured point)
+  // After experiment e (index e − 1): the noise-free J of the recommendation formed from e
+  // experiments (the primary record) and the best noise-free J among the evaluated points (the
+  // oracle view, which the tuner cannot know under noise). +∞ until a finite J.
+  std::vector<double> recommended_clean, best_clean;
+  GainVector recommended;               // the final recommendation
+  GainVector best_rho;                  // the evaluated point of the best noise-free J
   int experiments = 0;
   std::string reason, message;
   double wall_seconds = 0, experiment_seconds = 0;
@@ -73,19 +83,35 @@ struct CompareRun {
 
 struct TunerStatistics {
   std::string problem, tuner;
-  struct AtBudget { int budget; double median, q25, q75, rec_median; };
-  struct AtTarget { double target, success_rate, ert, ert_lo95, ert_hi95; };
+  // Gaps of the recommendation (median, quartiles) and the oracle's median, after `budget`.
+  struct AtBudget { int budget; double median, q25, q75, oracle_median; };
+  // On the recommendation; `gradable_runs` = 0: no instance can grade the target (no rate, ERT).
+  struct AtTarget { double target; int gradable_runs; double success_rate, ert, ert_lo95, ert_hi95; };
   std::vector<AtBudget> fixed_budget;
   std::vector<AtTarget> fixed_target;
-  std::vector<double> ecdf;  // COCO's runtime ECDF over the 41 targets
+  std::vector<double> ecdf;  // COCO's runtime ECDF over the 51 targets (gradable pairs only)
   double wall_seconds = 0, experiment_seconds = 0;
   double mean_diverged = 0, worst_peak_error = 0, worst_peak_torque = 0;
 };
 
+// A ranking scope ("all problems", "dimension 4") ranks the tuners that ran every problem in it
+// (common ground); the others are listed as not applicable.
 struct RankEntry {
+  std::string scope, tuner;
+  bool applicable = true;
+  int problems = 0;  // problems of the scope this tuner ran
+  double area = 0;   // exact area under the pooled runtime ECDF (log experiments), in [0, 1]
+  double rank = 0, rank_lo = 0, rank_hi = 0;  // bootstrap 95 % over clusters (base instances)
+};
+
+// A point of a run that beats the instance's reference by more than its precision: reported,
+// never folded silently (`tunebench reference fold`).
+struct ReferenceBeater {
+  std::size_t instance = 0;
   std::string tuner;
-  double area = 0;  // area under the ECDF pooled over every problem (log experiments)
-  double rank = 0, rank_lo = 0, rank_hi = 0;  // bootstrap 95 % over problem instances
+  int repetition = 0;
+  GainVector rho;
+  double J = 0;
 };
 
 struct CompareResult {
@@ -94,14 +120,16 @@ struct CompareResult {
   std::vector<CompareInstance> instances;
   std::vector<std::string> problems;  // distinct, in order
   int repetitions = 0, budget = 0, threads = 0;
-  std::vector<double> targets;        // COCO’s fifths of a decade, 41
+  std::vector<double> targets;        // COCO’s fifths of a decade, 10^2 … 10^-8: 51
   std::vector<CompareRun> runs;
   std::vector<std::size_t> shard_jobs;                        // the runs this process ran
   std::vector<TunerStatistics> statistics;                    // per (problem, tuner)
   std::vector<std::pair<std::string, TunerStatistics>> pooled;  // per ("dim N" | "all", tuner)
-  std::vector<RankEntry> ranking;
+  std::vector<RankEntry> ranking;     // every scope: "all problems", then "dimension N"
+  std::vector<ReferenceBeater> beaters;
   std::vector<std::string> notes;
   double wall_seconds = 0;
+  // (J − J*)/(J_ref − J*) of the run's instance; +∞ for J = +∞.
   double Gap(const CompareRun& run, double J) const;
 };
 

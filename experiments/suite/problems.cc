@@ -15,14 +15,7 @@ namespace {
 
 constexpr double kNoiseLow = 0.01, kNoiseHigh = 0.05;  // fractions of RMS(y) at ρ0
 
-std::uint64_t NameSeed(const std::string& name) {  // FNV-1a: the same on every machine
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : name) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
+std::uint64_t NameSeed(const std::string& name) { return Fnv1a64(name); }
 
 std::vector<BenchmarkProblem> MakeProblems() {
   const std::vector<BenchmarkProblem> bases = {
@@ -115,6 +108,14 @@ const BenchmarkProblem& FindProblem(const std::string& name) {
   }
   throw ConfigError(fmt::format("problem '{}' is unknown: expected one of {} (`tunebench problems`)",
                                 name, fmt::join(names, ", ")));
+}
+
+int ProblemId(const std::string& name) {
+  const auto& all = BenchmarkProblems();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].name == name) return static_cast<int>(i) + 1;
+  }
+  return 0;
 }
 
 Config BaseInstanceConfig(const BenchmarkProblem& problem, int instance) {

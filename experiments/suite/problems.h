@@ -30,6 +30,9 @@ struct BenchmarkProblem {
 const std::vector<BenchmarkProblem>& BenchmarkProblems();
 // Throws ConfigError naming the unknown name and listing the known ones.
 const BenchmarkProblem& FindProblem(const std::string& name);
+// A problem's stable number (IOHprofiler's funcId): its place in BenchmarkProblems(), from 1;
+// problems are only ever appended, so an id never changes. 0 for the configuration's own problem.
+int ProblemId(const std::string& name);
 
 // The noise-free configuration of instance `instance` (>= 1) of a problem: noise is added by
 // InstanceConfig. λ is calibrated on instance 1 (noise-free) and fixed for every instance.

@@ -27,12 +27,7 @@ namespace fs = std::filesystem;
 constexpr const char* kProcedureVersion = "truth-v1";
 
 std::string Fnv(const std::string& text) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return fmt::format("{:016x}", h);
+  return fmt::format("{:016x}", Fnv1a64(text));
 }
 
 // Counts a Problem's experiments into a shared progress line.

@@ -13,6 +13,7 @@
 #include "experiments/io/manifest.h"
 #include "experiments/setup/setup.h"
 #include "experiments/tuner_registry.h"
+#include "lib/core/random.h"
 
 namespace tunebench {
 namespace {
@@ -89,12 +90,7 @@ nlohmann::json ResultJson(const TuningRunResult& result, const TuneSummary& summ
 
 std::string RunId(const Config& config) {
   const std::string text = CanonicalValues(config);
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
-  return fmt::format("{:016x}", h);
+  return fmt::format("{:016x}", Fnv1a64(text));
 }
 
 namespace {

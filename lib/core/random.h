@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string_view>
 
 namespace tunebench {
 
@@ -17,6 +18,17 @@ std::uint64_t SplitMix64(std::uint64_t* state);
 // uncertainty draws each take their own stream, so they are independent and reproducible in
 // any order and on any number of threads.
 std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t index);
+
+// FNV-1a (64 bits) of bytes, continuing from `h`: the project's one hash for names, keys and
+// checksums (the same value on every machine and compiler).
+inline constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ULL;
+constexpr std::uint64_t Fnv1a64(std::string_view bytes, std::uint64_t h = kFnvOffset) {
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
 
 class Random {
  public:

@@ -1,0 +1,238 @@
+// `tunebench reference build | fold | show`: the suite's certified references
+// (experiments/suite/reference.h) — made, extended by points that beat them, listed.
+#include <atomic>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include "experiments/commands/commands.h"
+#include "experiments/io/atomic_file.h"
+#include "experiments/setup/threads.h"
+#include "experiments/suite/problems.h"
+#include "experiments/suite/reference.h"
+
+namespace tunebench {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr std::size_t kMaxReferenceFileBytes = 64u << 20;
+
+std::vector<InstanceReference> ReadFile(const std::string& path, std::string* version) {
+  std::string text, error;
+  if (!ReadInputFile(path, kMaxReferenceFileBytes, &text, &error)) throw ConfigError(error);
+  try {
+    return ReadReferenceFile(text, version);
+  } catch (const std::exception& e) {
+    throw ConfigError(fmt::format("reference file '{}' is unusable: {}", path, e.what()));
+  }
+}
+
+// The noise-free set-up of a base problem's instance, with the problem's λ.
+StudySetup InstanceSetup(const std::string& problem, int instance) {
+  const BenchmarkProblem& p = FindProblem(problem);
+  if (p.base != p.name) {
+    throw ConfigError(fmt::format("problem '{}' is a noisy variant: references belong to its base '{}'",
+                                  problem, p.base));
+  }
+  return BuildSetup(InstanceConfig(p, instance));
+}
+
+void CheckVersion(const std::string& version) {
+  if (version.empty() || version.size() > 32 ||
+      version.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789.-") != std::string::npos) {
+    throw ConfigError(fmt::format("--version = \"{}\" is invalid: expected 1 … 32 of a-z, 0-9, '.', '-'", version));
+  }
+}
+
+void RegisterBuild(CLI::App& parent, int* exit_code) {
+  auto problems = std::make_shared<std::vector<std::string>>();
+  auto instances = std::make_shared<std::string>("1-15");
+  auto version = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto keep = std::make_shared<std::string>();
+  auto threads = std::make_shared<int>(0);
+  CLI::App* cmd = parent.add_subcommand(
+      "build", "Run the reference campaign (J_ref design; grid or multi-start BOBYQA, DIRECT-L, "
+               "IPOP-CMA-ES, each polished by BOBYQA) on base problems' instances, one instance "
+               "per core, and write a reference file.");
+  cmd->add_option("--problems", *problems, "base problems (default: every noise-free problem)")->delimiter(',');
+  cmd->add_option("--instances", *instances, "instances, e.g. 1-15")->capture_default_str();
+  cmd->add_option("--version", *version, "the new reference version, e.g. v2")->required();
+  cmd->add_option("--out", *out, "the reference file to write")->required();
+  cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance key still "
+                                   "matches are kept, not recomputed");
+  cmd->add_option("--threads", *threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
+  cmd->callback([=] {
+    CheckVersion(*version);
+    CheckOutputFile(*out);
+    std::vector<std::string> names = *problems;
+    if (names.empty()) {
+      for (const BenchmarkProblem& p : BenchmarkProblems()) {
+        if (p.base == p.name) names.push_back(p.name);
+      }
+    }
+    const std::vector<int> list = ParseInstances(*instances);
+    std::vector<InstanceReference> kept;
+    if (!keep->empty()) {
+      std::string old_version;
+      kept = ReadFile(*keep, &old_version);
+    }
+    struct Job {
+      std::string problem;
+      int instance;
+    };
+    std::vector<Job> jobs;
+    for (const std::string& name : names) {
+      InstanceSetup(name, list.front());  // names checked before any work
+      for (int i : list) jobs.push_back({name, i});
+    }
+    std::vector<InstanceReference> entries(jobs.size());
+    const int workers = ResolveThreads(*threads, "reference build");
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(workers));
+    std::mutex print;
+    std::atomic<int> done{0};
+    tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
+      const StudySetup setup = InstanceSetup(jobs[k].problem, jobs[k].instance);
+      const std::string key = InstanceKey(setup.config);
+      for (const InstanceReference& r : kept) {
+        if (r.problem == jobs[k].problem && r.instance == jobs[k].instance && r.key == key) entries[k] = r;
+      }
+      if (entries[k].key != key) {
+        entries[k] = ComputeReference(setup, ReferenceCampaignOptions{}, 1);
+        entries[k].problem = jobs[k].problem;
+        entries[k].instance = jobs[k].instance;
+      }
+      const std::lock_guard<std::mutex> lock(print);
+      std::cout << fmt::format("[{}/{}] {} instance {}: J_ref = {:.6g}, J* = {:.10g} ± {:.2g} "
+                               "(confirmed by {} of {} methods, {} experiments)\n",
+                               ++done, jobs.size(), jobs[k].problem, jobs[k].instance, entries[k].J_ref,
+                               entries[k].J_star, entries[k].precision, entries[k].confirmed_by,
+                               entries[k].methods.size(), entries[k].experiments)
+                << std::flush;
+    });
+    WriteFileAtomically(*out, ReferenceFileText(*version, entries, ReferenceCampaignOptions{}));
+    std::cout << fmt::format("wrote {} ({} entries, version {}); ship it as "
+                             "experiments/suite/reference/suite-reference.json and rebuild\n",
+                             *out, entries.size(), *version);
+    *exit_code = kExitOk;
+  });
+}
+
+// "kp=5.3;kd=1.02" → values in the names' order.
+GainVector ParseGains(const std::string& text, const std::vector<std::string>& names) {
+  GainVector rho(static_cast<Eigen::Index>(names.size()));
+  std::stringstream items(text);
+  std::size_t i = 0;
+  for (std::string item; std::getline(items, item, ';'); ++i) {
+    const auto eq = item.find('=');
+    if (i >= names.size() || eq == std::string::npos || item.substr(0, eq) != names[i]) {
+      throw std::runtime_error(fmt::format("gains \"{}\" do not name [{}] in order", text, fmt::join(names, ", ")));
+    }
+    std::size_t used = 0;
+    const std::string number = item.substr(eq + 1);
+    rho[static_cast<Eigen::Index>(i)] = std::stod(number, &used);
+    if (used != number.size() || !std::isfinite(rho[static_cast<Eigen::Index>(i)])) {
+      throw std::runtime_error(fmt::format("gain value \"{}\" is not a finite number", number));
+    }
+  }
+  if (i != names.size()) throw std::runtime_error(fmt::format("gains \"{}\" are not {} values", text, names.size()));
+  return rho;
+}
+
+void RegisterFold(CLI::App& parent, int* exit_code) {
+  auto reference = std::make_shared<std::string>();
+  auto compare_dirs = std::make_shared<std::vector<std::string>>();
+  auto version = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* cmd = parent.add_subcommand(
+      "fold", "Fold the points of compare studies that beat the reference (their "
+              "beaten_reference.csv) into a new reference version: each point is re-evaluated "
+              "noise-free, polished by BOBYQA and added as a method of its instance.");
+  cmd->add_option("--reference", *reference, "the reference file to start from")->required();
+  cmd->add_option("--compare", *compare_dirs, "compare output folders")->required()->delimiter(',');
+  cmd->add_option("--version", *version, "the new reference version")->required();
+  cmd->add_option("--out", *out, "the reference file to write")->required();
+  cmd->callback([=] {
+    CheckVersion(*version);
+    CheckOutputFile(*out);
+    std::string old_version;
+    std::vector<InstanceReference> entries = ReadFile(*reference, &old_version);
+    int folded = 0;
+    for (const std::string& dir : *compare_dirs) {
+      const std::string path = (fs::path(dir) / "beaten_reference.csv").string();
+      std::string text, error;
+      if (!ReadInputFile(path, kMaxReferenceFileBytes, &text, &error)) throw ConfigError(error);
+      std::stringstream lines(text);
+      std::string line;
+      std::getline(lines, line);
+      if (line != "problem,instance,tuner,repetition,J,J_star,precision,rho") {
+        throw ConfigError(fmt::format("'{}' has the header \"{}\", not a compare study's", path, line));
+      }
+      for (int row = 2; std::getline(lines, line); ++row) {
+        try {
+          std::vector<std::string> f;
+          std::stringstream cells(line);
+          for (std::string c; std::getline(cells, c, ',');) f.push_back(c);
+          if (f.size() != 8) throw std::runtime_error("expected 8 comma-separated fields");
+          const int instance = std::stoi(f[1]);
+          auto it = std::find_if(entries.begin(), entries.end(), [&](const InstanceReference& r) {
+            return r.problem == f[0] && r.instance == instance;
+          });
+          if (it == entries.end()) throw std::runtime_error(fmt::format("{} instance {} is not in the reference", f[0], instance));
+          const StudySetup setup = InstanceSetup(f[0], instance);
+          if (InstanceKey(setup.config) != it->key) throw std::runtime_error("the instance's key is not the reference's");
+          const GainVector rho = setup.gains.box.Project(ParseGains(f[7], it->names));
+          // The point, re-evaluated here and polished like every method's best of the campaign.
+          const ReferenceMethod m = PolishedMethod(
+              setup, fmt::format("folded: {} repetition {} ({})", f[2], f[3], dir), rho);
+          it->methods.push_back(m);
+          it->experiments += m.experiments;
+          ++folded;
+          std::cout << fmt::format("{} instance {}: the point polishes to J = {:.10g} (the study "
+                                   "reported {}; J* was {:.10g})\n",
+                                   f[0], instance, it->methods.back().J, f[4], it->J_star);
+        } catch (const std::exception& e) {
+          throw ConfigError(fmt::format("'{}' line {}: {}", path, row, e.what()));
+        }
+      }
+    }
+    for (InstanceReference& r : entries) SettleReference(&r);  // J*, ρ*, precision with the new methods
+    WriteFileAtomically(*out, ReferenceFileText(*version, entries, ReferenceCampaignOptions{}));
+    std::cout << fmt::format("folded {} point(s); wrote {} (version {})\n", folded, *out, *version);
+    *exit_code = kExitOk;
+  });
+}
+
+void RegisterShow(CLI::App& parent, int* exit_code) {
+  CLI::App* cmd = parent.add_subcommand("show", "List the shipped reference: per instance J_ref, J*, "
+                                                "its precision and ρ*.");
+  cmd->callback([exit_code] {
+    std::cout << fmt::format("shipped reference {}: {} entries\n", ShippedReferenceVersion(), ShippedReferences().size());
+    for (const InstanceReference& r : ShippedReferences()) {
+      std::cout << fmt::format("{:16s} {:3d}  J_ref = {:<12.6g} J* = {:<16.10g} ± {:<8.2g} ρ* = [{:.5g}]  key {}\n",
+                               r.problem, r.instance, r.J_ref, r.J_star, r.precision,
+                               fmt::join(r.rho_star, ", "), r.key);
+    }
+    *exit_code = kExitOk;
+  });
+}
+
+}  // namespace
+
+void RegisterReferenceCommand(CLI::App& app, int* exit_code) {
+  CLI::App* cmd = app.add_subcommand("reference", "The suite's certified references (J_ref, J*, "
+                                                  "precision): build, fold, show.");
+  cmd->require_subcommand(1);
+  RegisterBuild(*cmd, exit_code);
+  RegisterFold(*cmd, exit_code);
+  RegisterShow(*cmd, exit_code);
+}
+
+}  // namespace tunebench
