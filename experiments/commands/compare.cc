@@ -16,6 +16,7 @@
 #include "experiments/setup/setup.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/suite/problems.h"
+#include "experiments/suite/reference.h"
 #include "experiments/suite/truth.h"
 
 namespace tunebench {
@@ -64,15 +65,23 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
       ->delimiter(',');
   cmd->add_option("--repetitions", *repetitions, "overrides compare.repetitions")
       ->check(CLI::Range(1, kMaxCompareRepetitions));
-  cmd->add_option("--budget", *budget, "overrides compare.budget (experiments per run)")
+  cmd->add_option("--budget", *budget, "overrides compare.budget (experiments per run) and a suite's "
+                                       "budget per gain")
       ->check(CLI::Range(1, kMaxCompareBudget));
+  cmd->add_option("--budget-per-gain", options->budget_per_gain,
+                  "each instance's budget = this × its number of gains (COCO's scaling; the default "
+                  "suite's 50)")
+      ->check(CLI::Range(1, 100000));
   cmd->add_flag("--noise", options->noise,
                 "without --suite/--problems: measurement noise of compare.noise_fraction × RMS(y)");
   cmd->add_option("--threads", options->threads, "worker threads (0: all cores)")
       ->check(CLI::Range(0, 1024));
   cmd->add_option("--out", options->out_dir, "output folder")->capture_default_str();
   cmd->add_option("--truth-dir", options->truth_dir, "ground-truth cache folder")->capture_default_str();
-  cmd->add_flag("--refresh-truth", options->refresh_truth, "recompute the ground truth");
+  cmd->add_flag("--refresh-truth", options->refresh_truth, "recompute locally cached references");
+  auto reference = std::make_shared<std::string>();
+  cmd->add_option("--reference", *reference, "grade on this reference file instead of the shipped one "
+                                             "(`tunebench reference build` writes one)");
   auto shard = std::make_shared<std::string>();
   cmd->add_option("--shard", *shard, "K/N: run only the runs with index ≡ K (mod N) and write them "
                                      "raw to --out (shard_runs.json), for a cluster");
@@ -87,6 +96,10 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
       const SuiteSelection suite = FindSuite(options->suite);
       config.compare.repetitions = suite.repetitions;
       config.compare.budget = suite.budget;
+      if (options->budget_per_gain == 0 && *budget == 0) options->budget_per_gain = suite.budget_per_gain;
+    }
+    if (*budget > 0 && options->budget_per_gain > 0 && options->suite.empty()) {
+      throw ConfigError("--budget and --budget-per-gain go apart: one fixed budget, or one per gain");
     }
     if (*repetitions > 0) config.compare.repetitions = *repetitions;
     if (*budget > 0) config.compare.budget = *budget;
@@ -103,6 +116,7 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
       throw ConfigError("--instances needs --suite or --problems");
     }
     Validate(config);
+    if (!reference->empty()) UseReferenceFile(*reference);
     // Before any work: a folder we cannot write is found now, not after the runs.
     CheckOutputDir(options->out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
                                       "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
@@ -111,11 +125,84 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   });
 }
 
+namespace {
+
+// Where each instance's ρ* lies in its box (0 = lower bound, 1 = upper, log coordinates), from
+// the reference; a coordinate closer than kInteriorMargin to a bound is marked, and a problem
+// passes when every coordinate is interior in at least kInteriorShare of the instances listed.
+constexpr double kInteriorMargin = 0.05, kInteriorShare = 0.8;
+
+void PrintPositions(const std::vector<int>& instances, const std::string& truth_dir) {
+  for (const BenchmarkProblem& p : BenchmarkProblems()) {
+    if (p.base != p.name) continue;  // noise variants share their base's instances and reference
+    std::cout << fmt::format("\n{} (dimension {}): position of ρ* in the box per gain, log scale; "
+                             "* = within {:.0f} % of a bound\n",
+                             p.name, p.dimension, 100 * kInteriorMargin);
+    std::vector<int> interior(static_cast<std::size_t>(p.dimension), 0);
+    std::vector<std::string> names;
+    int listed = 0;
+    for (int i : instances) {
+      const Config config = InstanceConfig(p, i);
+      const StudySetup setup = BuildSetup(config);
+      names = setup.gains.names;
+      std::string note;
+      const InstanceReference ref = ResolveReference(p.name, i, config, truth_dir, 0, false, &note);
+      if (!note.empty()) std::cout << note << "\n";
+      std::vector<std::string> cells;
+      const std::vector<double> pos = ref.Positions(setup.gains.box);
+      for (std::size_t k = 0; k < pos.size(); ++k) {
+        const bool inside = pos[k] >= kInteriorMargin && pos[k] <= 1 - kInteriorMargin;
+        interior[k] += inside ? 1 : 0;
+        cells.push_back(fmt::format("{}={:.3f}{}", names[k], pos[k], inside ? " " : "*"));
+      }
+      ++listed;
+      std::cout << fmt::format("  instance {:3d}: {}   J* = {:.6g} ({})\n", i, fmt::join(cells, " "), ref.J_star, ref.source);
+    }
+    bool pass = true;
+    std::vector<std::string> shares;
+    for (std::size_t k = 0; k < interior.size(); ++k) {
+      const double share = static_cast<double>(interior[k]) / listed;
+      pass = pass && share >= kInteriorShare;
+      shares.push_back(fmt::format("{} {:.0f} %", names[k], 100 * share));
+    }
+    std::cout << fmt::format("  interior in: {} — {}\n", fmt::join(shares, ", "),
+                             pass ? fmt::format("every gain interior in >= {:.0f} % of the instances", 100 * kInteriorShare)
+                                  : "NOT interior enough");
+  }
+}
+
+}  // namespace
+
 void RegisterProblemsCommand(CLI::App& app, int* exit_code) {
-  CLI::App* cmd = app.add_subcommand("problems", "List the benchmark suite's problems and suites.");
-  cmd->callback([exit_code] {
+  auto positions = std::make_shared<bool>(false);
+  auto instances = std::make_shared<std::string>("1-15");
+  auto reference = std::make_shared<std::string>();
+  auto truth_dir = std::make_shared<std::string>(kDefaultTruthDir);
+  CLI::App* cmd = app.add_subcommand("problems", "List the benchmark suite's problems and suites; "
+                                                 "--positions: where each instance's optimum lies in its box.");
+  cmd->add_flag("--positions", *positions, "list ρ*'s position in the box per instance (from the reference)");
+  cmd->add_option("--instances", *instances, "with --positions: the instances")->capture_default_str();
+  cmd->add_option("--reference", *reference, "with --positions: a reference file instead of the shipped one");
+  cmd->add_option("--truth-dir", *truth_dir, "where references of unshipped instances are cached")->capture_default_str();
+  auto show = std::make_shared<std::string>();
+  cmd->add_option("--show", *show, "print the configuration of a problem's instance (with --instances N), "
+                                   "ready for `--config`");
+  cmd->callback([=] {
+    if (!reference->empty()) UseReferenceFile(*reference);
+    if (!show->empty()) {
+      const std::vector<int> list = ParseInstances(*instances == "1-15" ? "1" : *instances);
+      for (int i : list) std::cout << "# " << *show << " instance " << i << "\n" << ToToml(InstanceConfig(FindProblem(*show), i));
+      *exit_code = kExitOk;
+      return;
+    }
+    if (*positions) {
+      PrintPositions(ParseInstances(*instances), *truth_dir);
+      *exit_code = kExitOk;
+      return;
+    }
+    std::cout << fmt::format("reference {} ({} instances shipped)\n", ShippedReferenceVersion(), ShippedReferences().size());
     for (const BenchmarkProblem& p : BenchmarkProblems()) {
-      std::cout << fmt::format("{:24s} dim {}  {}\n", p.name, p.dimension, p.description);
+      std::cout << fmt::format("{:3d} {:24s} dim {}  {}\n", ProblemId(p.name), p.name, p.dimension, p.description);
     }
     for (const std::string& name : SuiteNames()) {
       const SuiteSelection s = FindSuite(name);

@@ -58,6 +58,7 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
   auto out = std::make_shared<std::string>();
   auto keep = std::make_shared<std::string>();
   auto threads = std::make_shared<int>(0);
+  auto campaign = std::make_shared<ReferenceCampaignOptions>();
   CLI::App* cmd = parent.add_subcommand(
       "build", "Run the reference campaign (J_ref design; grid or multi-start BOBYQA, DIRECT-L, "
                "IPOP-CMA-ES, each polished by BOBYQA) on base problems' instances, one instance "
@@ -69,6 +70,14 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
   cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance key still "
                                    "matches are kept, not recomputed");
   cmd->add_option("--threads", *threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
+  cmd->add_option("--direct-budget-per-gain", campaign->direct_budget_per_gain, "DIRECT-L's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--cmaes-budget-per-gain", campaign->cmaes_budget_per_gain, "IPOP-CMA-ES's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--polish-budget-per-gain", campaign->polish_budget_per_gain, "each polish's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--grid-points", campaign->grid_points, "2-D: the log grid's points per axis")
+      ->check(CLI::Range(3, 2000))->capture_default_str();
   cmd->callback([=] {
     CheckVersion(*version);
     CheckOutputFile(*out);
@@ -98,14 +107,16 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(workers));
     std::mutex print;
     std::atomic<int> done{0};
+    std::vector<std::string> failed(jobs.size());
     tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
+     try {
       const StudySetup setup = InstanceSetup(jobs[k].problem, jobs[k].instance);
       const std::string key = InstanceKey(setup.config);
       for (const InstanceReference& r : kept) {
         if (r.problem == jobs[k].problem && r.instance == jobs[k].instance && r.key == key) entries[k] = r;
       }
       if (entries[k].key != key) {
-        entries[k] = ComputeReference(setup, ReferenceCampaignOptions{}, 1);
+        entries[k] = ComputeReference(setup, *campaign, 1);
         entries[k].problem = jobs[k].problem;
         entries[k].instance = jobs[k].instance;
       }
@@ -116,8 +127,18 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
                                entries[k].J_star, entries[k].precision, entries[k].confirmed_by,
                                entries[k].methods.size(), entries[k].experiments)
                 << std::flush;
+     } catch (const std::exception& e) {  // every instance is tried; the file is written only if all succeed
+      failed[k] = fmt::format("{} instance {}: {}", jobs[k].problem, jobs[k].instance, e.what());
+      const std::lock_guard<std::mutex> lock(print);
+      std::cerr << "tunebench: " << failed[k] << "\n";
+     }
     });
-    WriteFileAtomically(*out, ReferenceFileText(*version, entries, ReferenceCampaignOptions{}));
+    const auto bad = std::count_if(failed.begin(), failed.end(), [](const std::string& f) { return !f.empty(); });
+    if (bad > 0) {
+      throw ConfigError(fmt::format("reference build: {} of {} instances failed (listed above); {} was not written",
+                                    bad, jobs.size(), *out));
+    }
+    WriteFileAtomically(*out, ReferenceFileText(*version, entries, *campaign));
     std::cout << fmt::format("wrote {} ({} entries, version {}); ship it as "
                              "experiments/suite/reference/suite-reference.json and rebuild\n",
                              *out, entries.size(), *version);

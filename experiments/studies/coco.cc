@@ -46,8 +46,9 @@ double ExpectedRunningTime(const std::vector<CocoRun>& runs, double target) {
 }
 
 void EcdfRuns::Add(CocoRun run, int restart_group, std::vector<double> gradable_targets,
-                   std::uint64_t run_seed) {
+                   std::uint64_t run_seed, int run_budget) {
   seed.push_back(run_seed);
+  budget.push_back(run_budget);
   runs.push_back(std::move(run));
   group.push_back(restart_group);
   targets.push_back(std::move(gradable_targets));
@@ -67,9 +68,10 @@ std::vector<double> Cumulate(const std::vector<double>& count, double pairs, int
 
 }  // namespace
 
-std::vector<EcdfContribution> EcdfContributions(const EcdfRuns& in, int budget) {
+std::vector<EcdfContribution> EcdfContributions(const EcdfRuns& in) {
   std::vector<EcdfContribution> out(in.runs.size());
   for (std::size_t i = 0; i < in.runs.size(); ++i) {
+    const int budget = in.budget[i];
     EcdfContribution& c = out[i];
     c.hits.assign(static_cast<std::size_t>(budget) + 1, 0.0);
     std::vector<std::size_t> pool;  // the run's restart group
@@ -125,6 +127,18 @@ std::vector<double> RuntimeEcdf(const std::vector<CocoRun>& runs, const std::vec
     }
   }
   return Cumulate(count, static_cast<double>(runs.size() * targets.size()), budget);
+}
+
+double EcdfArea(const std::vector<const EcdfContribution*>& runs) {
+  double area = 0, pairs = 0;
+  for (const EcdfContribution* c : runs) {
+    pairs += c->pairs;
+    const double B = static_cast<double>(c->hits.size() - 1);
+    for (std::size_t e = 1; e < c->hits.size(); ++e) {
+      if (c->hits[e] != 0) area += c->hits[e] * (B > 1 ? std::log(B / static_cast<double>(e)) / std::log(B) : 1.0);
+    }
+  }
+  return pairs > 0 ? area / pairs : 0.0;
 }
 
 double EcdfArea(const std::vector<double>& ecdf) {

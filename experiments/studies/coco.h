@@ -43,7 +43,9 @@ struct EcdfRuns {
   std::vector<int> group;                     // runs of one group restart from each other
   std::vector<std::vector<double>> targets;   // per run: its gradable targets
   std::vector<std::uint64_t> seed;            // per run: its simulated restarts' stream
-  void Add(CocoRun run, int restart_group, std::vector<double> gradable_targets, std::uint64_t run_seed);
+  std::vector<int> budget;                    // per run: its budget (its group shares it)
+  void Add(CocoRun run, int restart_group, std::vector<double> gradable_targets, std::uint64_t run_seed,
+           int run_budget);
 };
 // One run's share of a runtime ECDF: the weight of its (run, target) pairs first hit at each
 // e = 1 … budget (fractions from simulated restarts) and its number of pairs. An ECDF over any
@@ -56,12 +58,16 @@ inline constexpr int kSimulatedRestarts = 32;  // draws per unfinished (run, tar
 // Each run's contribution; a run's simulated restarts draw (from its group, in order) with a
 // generator seeded by the run's own seed and the target's index, so a run gets the same
 // contribution in every study that holds its group.
-std::vector<EcdfContribution> EcdfContributions(const EcdfRuns& runs, int budget);
+std::vector<EcdfContribution> EcdfContributions(const EcdfRuns& runs);
 // The runtime ECDF at e = 1 … budget of the given runs.
 std::vector<double> RuntimeEcdf(const std::vector<const EcdfContribution*>& runs, int budget);
 // Without restarts, one target set for every run (a run that stops keeps its last gap).
 std::vector<double> RuntimeEcdf(const std::vector<CocoRun>& runs, const std::vector<double>& targets,
                                 int budget);
 double EcdfArea(const std::vector<double>& ecdf);
+// The same area from contributions, each on its own budget B (a pair first hit at e adds
+// log(B/e)/log B): the exact area of the pooled step function when every run has one budget,
+// and the area on the normalised log-runtime axis when budgets differ (scaled with dimension).
+double EcdfArea(const std::vector<const EcdfContribution*>& runs);
 
 }  // namespace tunebench

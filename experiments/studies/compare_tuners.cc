@@ -165,11 +165,11 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
   auto grading = std::make_shared<GradingRunner>(
       setup.RunnerWithNoiseSeed(StreamSeed(config.noise.seed ^ seed, static_cast<std::uint64_t>(r))),
       setup.clean_runner, setup.lambda.value);
-  Problem problem(grading, setup.lambda.value, setup.gains.box, config.compare.budget);
+  Problem problem(grading, setup.lambda.value, setup.gains.box, inst.budget());
   Recorder recorder(*grading, setup);
   TuneOptions tune;
-  tune.budget = config.compare.budget;
-  tune.max_iterations = config.compare.budget;  // the budget is the binding limit
+  tune.budget = inst.budget();
+  tune.max_iterations = inst.budget();  // the budget is the binding limit
   tune.seed = StreamSeed(config.compare.seed ^ 0x5bd1e995ULL ^ seed, static_cast<std::uint64_t>(r));
   tune.observers = {&recorder};
   try {
@@ -216,6 +216,9 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
       c.noise.sigma_y = c.noise.sigma_ydot =
           config.compare.noise_fraction * std::sqrt(t.y.squaredNorm() / t.y.size());
     }
+    if (options.budget_per_gain > 0) {
+      c.compare.budget = options.budget_per_gain * BuildSetup(c).gains.size();
+    }
     inst.setup = std::make_shared<const StudySetup>(BuildSetup(c));
     out.push_back(std::move(inst));
   }
@@ -230,6 +233,7 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
       inst.instance = i;
       Config c = InstanceConfig(p, i, lambda[p.base]);
       c.compare = config.compare;
+      if (options.budget_per_gain > 0) c.compare.budget = options.budget_per_gain * p.dimension;
       // Every tuner table of the user's config reaches the instance; the instance keeps its
       // gain space and ρ0 (the problem's), and compare sets budget and seed per run.
       Config::Tuner tuner = config.tuner;
@@ -406,7 +410,7 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
         run.recommended = ToGains(r.at("recommended").get<std::vector<double>>());
         run.best_rho = ToGains(r.at("best_rho").get<std::vector<double>>());
         const std::size_t curve = run.best_clean.size();
-        if (run.recommended_clean.size() != curve || curve > static_cast<std::size_t>(result->budget) ||
+        if (run.recommended_clean.size() != curve || curve > static_cast<std::size_t>(inst.budget()) ||
             run.recommended.size() != inst.setup->gains.size() || run.best_rho.size() != inst.setup->gains.size()) {
           throw std::runtime_error(fmt::format("run {}: its curves or gains do not fit this study", i));
         }
@@ -461,12 +465,12 @@ double Quantile(std::vector<double> v, double q) {
 
 }  // namespace
 
-std::vector<int> Budgets(const Config& config) {
+std::vector<int> Budgets(const Config& config, int budget) {
   std::vector<int> out;
   for (double b : config.compare.budgets) {
-    if (b < config.compare.budget) out.push_back(static_cast<int>(b));
+    if (b < budget) out.push_back(static_cast<int>(b));
   }
-  out.push_back(config.compare.budget);
+  out.push_back(budget);
   return out;
 }
 
@@ -512,7 +516,8 @@ TunerStatistics Statistics(const CompareResult& result, const std::vector<const 
                            const std::vector<EcdfContribution>& contributions, const Config& config,
                            Random& boot) {
   TunerStatistics st;
-  for (const int b : Budgets(config)) {
+  const int budget = result.instances[runs.front()->instance].budget();  // one per problem and dimension
+  for (const int b : Budgets(config, budget)) {
     std::vector<double> rec, oracle;
     for (const CompareRun* run : runs) {
       rec.push_back(result.Gap(*run, At(run->recommended_clean, b)));
@@ -550,7 +555,7 @@ TunerStatistics Statistics(const CompareResult& result, const std::vector<const 
   }
   std::vector<const EcdfContribution*> mine;
   for (const CompareRun* run : runs) mine.push_back(&contributions[static_cast<std::size_t>(run - result.runs.data())]);
-  st.ecdf = RuntimeEcdf(mine, config.compare.budget);
+  st.ecdf = RuntimeEcdf(mine, budget);
   for (const CompareRun* run : runs) {
     st.wall_seconds += run->wall_seconds;
     st.experiment_seconds += run->experiment_seconds;
@@ -565,7 +570,7 @@ TunerStatistics Statistics(const CompareResult& result, const std::vector<const 
 // instance can grade, with simulated restarts drawn from the same tuner's runs on the same
 // instance. A run's seed is its identity (problem, instance, tuner, repetition), so a run has
 // the same share in every study that holds its repetitions.
-std::vector<EcdfContribution> Contributions(const CompareResult& result, const Config& config) {
+std::vector<EcdfContribution> Contributions(const CompareResult& result) {
   EcdfRuns in;
   std::vector<std::string> groups;
   for (const CompareRun& run : result.runs) {
@@ -578,9 +583,9 @@ std::vector<EcdfContribution> Contributions(const CompareResult& result, const C
       if (Gradable(result, run, t)) targets.push_back(t);
     }
     in.Add(ToCoco(result, run), static_cast<int>(it - groups.begin()), std::move(targets),
-           StreamSeed(Fnv1a64(group), static_cast<std::uint64_t>(run.repetition)));
+           StreamSeed(Fnv1a64(group), static_cast<std::uint64_t>(run.repetition)), inst.budget());
   }
-  return EcdfContributions(in, config.compare.budget);
+  return EcdfContributions(in);
 }
 
 // Ranks per scope ("all problems", each dimension) by the area under the ECDF pooled over the
@@ -654,7 +659,7 @@ void Rank(const Config& config, const std::vector<EcdfContribution>& contributio
       for (std::size_t t = 0; t < ranked.size(); ++t) {
         std::vector<const EcdfContribution*> pooled;
         for (std::size_t c : picks) pooled.insert(pooled.end(), by[t][c].begin(), by[t][c].end());
-        out.push_back(pooled.empty() ? 0.0 : EcdfArea(RuntimeEcdf(pooled, config.compare.budget)));
+        out.push_back(EcdfArea(pooled));
       }
       return out;
     };
@@ -690,7 +695,7 @@ void Rank(const Config& config, const std::vector<EcdfContribution>& contributio
 
 void AllStatistics(const Config& config, CompareResult* result) {
   Random boot(StreamSeed(config.compare.seed, 0xB007ULL));
-  const std::vector<EcdfContribution> contributions = Contributions(*result, config);
+  const std::vector<EcdfContribution> contributions = Contributions(*result);
   for (const std::string& problem : result->problems) {
     for (const std::string& tuner : result->tuners) {
       std::vector<const CompareRun*> mine;
@@ -737,11 +742,13 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
   const auto start = std::chrono::steady_clock::now();
   CompareResult result;
   result.repetitions = config.compare.repetitions;
-  result.budget = config.compare.budget;
+  result.budget = 0;
+  result.budget_per_gain = options.budget_per_gain;
   result.threads = ResolveThreads(options.threads, "compare");
   result.targets = CocoTargets();
   result.instances = Instances(config, options);
   if (result.instances.empty()) throw ConfigError("compare: the selection holds no problem instance");
+  for (const CompareInstance& inst : result.instances) result.budget = std::max(result.budget, inst.budget());
   for (const CompareInstance& inst : result.instances) {
     if (std::find(result.problems.begin(), result.problems.end(), inst.problem) == result.problems.end()) {
       result.problems.push_back(inst.problem);

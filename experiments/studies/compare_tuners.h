@@ -39,6 +39,7 @@ struct CompareOptions {
   std::string suite;    // a named suite, or
   std::vector<std::string> problems;  // named problems, with
   std::vector<int> instances;         // their instances ([] = 1)
+  int budget_per_gain = 0;  // > 0: each instance's budget is this × its dimension
   int threads = 0;      // 0: all cores; results do not depend on it
   bool figures = true;
   // A cluster: shard K of N runs the runs with index ≡ K (mod N) and writes them raw
@@ -57,6 +58,7 @@ struct CompareInstance {
   InstanceReference reference;  // J_ref, J*, precision: the instance's fixed scale
   // The rank bootstrap's cluster: base problem and instance (a noise variant moves with it).
   std::string cluster() const { return fmt::format("{}#{}", base, instance); }
+  int budget() const { return setup->config.compare.budget; }  // experiments per run
   // The finest gap this instance can grade: targets below it are "not gradable".
   double gap_precision() const { return reference.GapPrecision(); }
 };
@@ -119,7 +121,9 @@ struct CompareResult {
   std::vector<std::string> skipped;   // "tuner on problem: why"
   std::vector<CompareInstance> instances;
   std::vector<std::string> problems;  // distinct, in order
-  int repetitions = 0, budget = 0, threads = 0;
+  int repetitions = 0, threads = 0;
+  int budget = 0;  // the largest instance budget (budgets may scale with the dimension)
+  int budget_per_gain = 0;  // > 0: every instance's budget is this × its dimension
   std::vector<double> targets;        // COCO’s fifths of a decade, 10^2 … 10^-8: 51
   std::vector<CompareRun> runs;
   std::vector<std::size_t> shard_jobs;                        // the runs this process ran
@@ -133,8 +137,8 @@ struct CompareResult {
   double Gap(const CompareRun& run, double J) const;
 };
 
-// compare.budgets below compare.budget, then the budget itself: the fixed-budget view's columns.
-std::vector<int> Budgets(const Config& config);
+// compare.budgets below `budget`, then the budget itself: the fixed-budget view's columns.
+std::vector<int> Budgets(const Config& config, int budget);
 
 // Runs the study; ConfigError before anything runs for bad names, dimensions, empty suites.
 CompareResult RunCompareStudy(const Config& config, const CompareOptions& options);

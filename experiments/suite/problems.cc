@@ -13,7 +13,23 @@
 namespace tunebench {
 namespace {
 
-constexpr double kNoiseLow = 0.01, kNoiseHigh = 0.05;  // fractions of RMS(y) at ρ0
+constexpr double kNoiseLow = 0.01, kNoiseHigh = 0.05;  // fractions of RMS(y) at instance 1's ρ0
+
+// RMS(y) of each base problem's instance 1 at its ρ0 [rad] (SuiteTest.NoiseLevelsAreTheChosenOnes
+// recomputes them): the one scale the noise levels are chosen from.
+double NominalRms(const std::string& base) {
+  if (base == "paper") return 0.0837;
+  if (base == "swinging-link") return 0.1;
+  if (base == "arc") return 0.1;
+  return 0.1;
+}
+
+// σ = fraction × RMS, two significant digits: one fixed number per problem.
+double RoundedSigma(double fraction, double rms) {
+  const double v = fraction * rms;
+  const double scale = std::pow(10.0, std::floor(std::log10(v)) - 1);
+  return std::round(v / scale) * scale;
+}
 
 std::uint64_t NameSeed(const std::string& name) { return Fnv1a64(name); }
 
@@ -27,24 +43,40 @@ std::vector<BenchmarkProblem> MakeProblems() {
   std::vector<BenchmarkProblem> all = bases;
   for (const auto& [suffix, fraction] : {std::pair{"-noise-low", kNoiseLow}, std::pair{"-noise-high", kNoiseHigh}}) {
     for (const BenchmarkProblem& b : bases) {
+      const double sigma = RoundedSigma(fraction, NominalRms(b.name));
       all.push_back({b.name + suffix, b.name,
-                     fmt::format("{}, measurement noise σ = {:g} % of RMS(y) at ρ0", b.description,
-                                 100 * fraction),
-                     b.dimension, fraction});
+                     fmt::format("{}, measurement noise σ = {:g} rad on y and {:g} rad/s on ẏ "
+                                 "(≈ {:g} % of RMS(y) at instance 1's ρ0)",
+                                 b.description, sigma, sigma, 100 * fraction),
+                     b.dimension, fraction, sigma});
     }
   }
   return all;
 }
 
-// The problem's structure on instance 1: controller, task, gain layout.
+// The problem's structure on instance 1: controller, task, gain layout, and a gain box wide
+// enough that every instance's optimum lies inside it (issue 20: over instances 1–15 each
+// coordinate of ρ* is at least 5 % of the log-width from both bounds in >= 80 % of them;
+// `tunebench problems --positions` lists it). `paper` keeps the paper's box.
 Config StructureOf(const std::string& base) {
   Config c;
+  auto box = [&c](std::vector<double> lower, std::vector<double> upper) {
+    c.tuner.gains.lower = std::move(lower);
+    c.tuner.gains.upper = std::move(upper);
+  };
   if (base == "swinging-link" || base == "arc-swinging-6") {
     c.scenario.constraint = "swinging_link";
   }
-  if (base == "swinging-link") c.controller.robust.layout = "per_constraint";
+  if (base == "swinging-link") {
+    c.controller.robust.layout = "per_constraint";
+    box({0.1, 0.01, 0.1, 0.01}, {3000, 3000, 3000, 3000});  // [kp_1, kd_1, kp_2, kd_2]
+  }
   if (base == "arc" || base == "arc-swinging-6") c.controller.kind = "arc";
-  if (base == "arc-swinging-6") c.controller.arc.tune_P = true;
+  if (base == "arc") box({0.05, 1e-4, 1e-3, 0.01}, {500, 10, 10, 10});  // [κ, k1, k2, ε]
+  if (base == "arc-swinging-6") {
+    c.controller.arc.tune_P = true;
+    box({0.05, 0.01, 1e-4, 0.01, 0.01, 0.01}, {500, 1000, 10, 10, 100, 100});  // [κ, k1, k2, ε, p_1, p_2]
+  }
   return c;
 }
 
@@ -69,7 +101,10 @@ void Randomise(Config* c, const std::string& base, int instance) {
   c->scenario.swinging_link.frequency *= std::exp(rng.Uniform(std::log(0.8), std::log(1.25)));
 }
 
-// A seeded shift of the gain box (and its start box and ρ0) by 10^U(−0.5, 0.5) per gain.
+// A seeded shift of the gain box by 10^U(−0.5, 0.5) per gain, so the optimum's place in the box
+// differs between instances. The start box and ρ0 stay the controller's: starts remain where
+// the controller is sane (shifting them too put every start of some ARC instances into the
+// diverging region), and the boxes are wide enough to hold them after any shift.
 void ShiftGainBox(Config* c, const std::string& base, int instance) {
   const StudySetup s = [&] {
     Config lambda_free = *c;
@@ -80,16 +115,10 @@ void ShiftGainBox(Config* c, const std::string& base, int instance) {
   auto& g = c->tuner.gains;
   g.lower.clear();
   g.upper.clear();
-  g.start_lower.clear();
-  g.start_upper.clear();
-  c->tuner.initial_gains.clear();
   for (int i = 0; i < s.gains.size(); ++i) {
     const double shift = std::pow(10.0, rng.Uniform(-0.5, 0.5));
     g.lower.push_back(s.gains.box.lower[i] * shift);
     g.upper.push_back(s.gains.box.upper[i] * shift);
-    g.start_lower.push_back(s.gains.start.lower[i] * shift);
-    g.start_upper.push_back(s.gains.start.upper[i] * shift);
-    c->tuner.initial_gains.push_back(s.gains.initial[i] * shift);
   }
 }
 
@@ -138,17 +167,7 @@ double ProblemLambda(const BenchmarkProblem& problem) {
 Config InstanceConfig(const BenchmarkProblem& problem, int instance, double lambda) {
   Config c = BaseInstanceConfig(problem, instance);
   c.cost.lambda = {false, lambda >= 0 ? lambda : ProblemLambda(problem)};
-  if (problem.noise_fraction > 0) {
-    const StudySetup clean = BuildSetup(c);
-    const Trace t = clean.RunClean();
-    if (!t.status.ok()) {
-      throw ConfigError(fmt::format("problem '{}' instance {}: the experiment at ρ0 that sets the "
-                                    "noise level did not complete ({})",
-                                    problem.name, instance, t.status.message));
-    }
-    const double sigma = problem.noise_fraction * std::sqrt(t.y.squaredNorm() / t.y.size());
-    c.noise.sigma_y = c.noise.sigma_ydot = sigma;
-  }
+  c.noise.sigma_y = c.noise.sigma_ydot = problem.noise_sigma;
   return c;
 }
 
@@ -156,9 +175,10 @@ SuiteSelection FindSuite(const std::string& name) {
   SuiteSelection s;
   if (name == "default") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) s.problems.push_back(p.name);
-    s.instances = {1, 2, 3};
+    s.instances = {1, 2, 3, 4, 5};
     s.repetitions = 2;
-    s.budget = 100;
+    s.budget_per_gain = 50;
+    s.budget = 300;
   } else if (name == "quick") {
     for (const BenchmarkProblem& p : BenchmarkProblems()) {
       if (p.noise_fraction == 0) s.problems.push_back(p.name);

@@ -23,7 +23,11 @@ struct BenchmarkProblem {
   std::string base;         // the noise-free problem it is a noisy version of ("paper", ...)
   std::string description;  // one line
   int dimension = 0;        // number of tuned gains
-  double noise_fraction = 0;  // σ1 = σ2 = noise_fraction × RMS(y) at the instance's ρ0; 0: none
+  // Measurement noise, one σ for every instance, in physical units: σ on each constraint
+  // error y [rad] and on its rate ẏ [rad/s]. Chosen once as noise_fraction × RMS(y) of instance
+  // 1 at its ρ0, rounded to two digits (a test recomputes it); 0: noise-free.
+  double noise_fraction = 0;
+  double noise_sigma = 0;
 };
 
 // Every problem of the suite, in a fixed order (noise-free problems first).
@@ -37,18 +41,22 @@ int ProblemId(const std::string& name);
 // The noise-free configuration of instance `instance` (>= 1) of a problem: noise is added by
 // InstanceConfig. λ is calibrated on instance 1 (noise-free) and fixed for every instance.
 Config BaseInstanceConfig(const BenchmarkProblem& problem, int instance);
-// The instance as tuners meet it: with the problem's noise (σ from a noise-free experiment at ρ0)
-// and λ fixed to the problem's calibration. `lambda` < 0 computes it (one experiment).
+// The instance as tuners meet it: with the problem's noise (its fixed σ) and λ fixed to the
+// problem's calibration. `lambda` < 0 computes it (one experiment).
 Config InstanceConfig(const BenchmarkProblem& problem, int instance, double lambda = -1);
 // λ of a problem: calibrated once on instance 1, noise-free (docs/cost.md#calibrating-lambda).
 double ProblemLambda(const BenchmarkProblem& problem);
 
-// Named suites: "default" (every problem, instances 1–3), "quick" (the noise-free problems,
-// instance 1: a smoke test), "paper" (the paper's problem and its noisy versions, instances 1–5).
+// Named suites: "default" (every problem, instances 1–5, budget 50 × dimension), "quick" (the
+// noise-free problems, instance 1: a smoke test), "paper" (the paper's problem and its noisy
+// versions, instances 1–5).
 struct SuiteSelection {
   std::vector<std::string> problems;
   std::vector<int> instances;
   int repetitions = 0, budget = 0;  // the suite's own (used unless --repetitions / --budget)
+  // > 0: each problem's budget is this × its dimension (COCO scales budgets with the
+  // dimension); `budget` then is the largest, for the tables' columns.
+  int budget_per_gain = 0;
 };
 SuiteSelection FindSuite(const std::string& name);
 std::vector<std::string> SuiteNames();

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <numeric>
 
 #include <fmt/format.h>
@@ -98,15 +99,21 @@ void SettleReference(InstanceReference* r) {
     }
   }
   if (!std::isfinite(r->J_star)) throw std::runtime_error("no method of the campaign found a finite J");
+  // The precision: how far the best two independent methods' polished J lie apart (J* is
+  // only as certain as its confirmation), at least kRelativeFloor · J*.
+  double second = kInf;
+  bool best_seen = false;
   r->confirmed_by = 0;
-  double spread = 0;
   for (const ReferenceMethod& m : r->methods) {
-    if (std::isfinite(m.J) && SameBasin(m.rho, r->rho_star)) {
-      ++r->confirmed_by;
-      spread = std::max(spread, m.J - r->J_star);
+    if (m.J == r->J_star && !best_seen) {
+      best_seen = true;
+    } else {
+      second = std::min(second, m.J);
     }
+    if (std::isfinite(m.J) && SameBasin(m.rho, r->rho_star)) ++r->confirmed_by;
   }
-  r->precision = std::max(spread, kRelativeFloor * std::abs(r->J_star));
+  const double spread = std::isfinite(second) ? second - r->J_star : kInf;
+  r->precision = std::max(std::isfinite(spread) ? spread : 0.0, kRelativeFloor * std::abs(r->J_star));
 }
 
 ReferenceMethod PolishedMethod(const StudySetup& setup, const std::string& name, const GainVector& rho,
@@ -352,7 +359,12 @@ struct Shipped {
   std::string version;
   std::vector<InstanceReference> entries;
 };
+std::unique_ptr<Shipped>& Override() {
+  static std::unique_ptr<Shipped> file;
+  return file;
+}
 const Shipped& LoadShipped() {
+  if (Override()) return *Override();
   static const Shipped shipped = [] {
     Shipped s;
     try {
@@ -368,6 +380,19 @@ const Shipped& LoadShipped() {
   return shipped;
 }
 }  // namespace
+
+void UseReferenceFile(const std::string& path) {
+  auto file = std::make_unique<Shipped>();
+  std::string text, error;
+  if (!ReadInputFile(path, 64u << 20, &text, &error)) throw ConfigError(error);
+  try {
+    file->entries = ReadReferenceFile(text, &file->version);
+  } catch (const std::exception& e) {
+    throw ConfigError(fmt::format("reference file '{}' is unusable: {}", path, e.what()));
+  }
+  for (InstanceReference& r : file->entries) r.source = fmt::format("{} ({})", file->version, path);
+  Override() = std::move(file);
+}
 
 const std::string& ShippedReferenceVersion() { return LoadShipped().version; }
 const std::vector<InstanceReference>& ShippedReferences() { return LoadShipped().entries; }

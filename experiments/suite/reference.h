@@ -8,9 +8,9 @@
 //   J*     the best noise-free J of a reference campaign stronger than any tuner in a study:
 //          the ground truth's procedure (a log grid in 2-D, multi-start BOBYQA otherwise), NLopt's
 //          DIRECT-L and pagmo's IPOP-CMA-ES, each best point polished by BOBYQA;
-//   precision  how far J* is from certain: the spread of the polished results that reached ρ*'s
-//          basin (at least kRelativeFloor · J*); targets below precision/(J_ref − J*) are "not
-//          gradable" and left out of every statistic.
+//   precision  how far J* is from certain: the difference between the best and the second-best
+//          method's polished J (at least kRelativeFloor · J*); targets below
+//          precision/(J_ref − J*) are "not gradable" and left out of every statistic.
 //
 // The suite's references are shipped in the repository (experiments/suite/reference/*.json,
 // compiled into the binary), so a fresh clone grades exactly as this one does. Each entry holds
@@ -51,7 +51,7 @@ struct InstanceReference {
   double J_star = 0;
   GainVector rho_star;
   double precision = 0;   // in J (absolute)
-  int confirmed_by = 0;   // methods whose polished point reached ρ*'s basin (incl. the best)
+  int confirmed_by = 0;   // methods whose polished point is in ρ*'s basin (incl. the best; kBasinLog10)
   std::vector<ReferenceMethod> methods;
   int experiments = 0;
   std::string source;     // "shipped v1", "local (<file>)", ...
@@ -95,6 +95,10 @@ void SettleReference(InstanceReference* reference);
 // The shipped reference entry of (base problem, instance), or null when none is shipped.
 // Throws ConfigError when the shipped file is unusable.
 const InstanceReference* ShippedReference(const std::string& problem, int instance);
+// For this process, grade on the reference file at `path` instead of the shipped one (read and
+// verified now; ConfigError naming the file and the field otherwise): `compare --reference`,
+// `problems --positions --reference`, to try a reference before shipping it.
+void UseReferenceFile(const std::string& path);
 // The shipped references' version ("v1", ...) and every entry.
 const std::string& ShippedReferenceVersion();
 const std::vector<InstanceReference>& ShippedReferences();
