@@ -156,7 +156,7 @@ BENCHMARK(BM_ArcExperiment)->Arg(0)->Arg(1)->ArgName("full")->Unit(benchmark::kM
 
 // One noise-free experiment of suite problem `name` (instance 1) at its ρ0: how the cost grows
 // with the number of gains (and h).
-const char* const kProblems[] = {"paper", "swinging-link", "arc", "arc-swinging-6"};
+const char* const kProblems[] = {"paper", "swinging-link", "arc", "arc-swinging-5-bound"};
 
 void BM_ProblemExperiment(benchmark::State& state) {
   const char* name = kProblems[state.range(0)];

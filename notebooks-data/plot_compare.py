@@ -8,10 +8,12 @@
 
 Draws whatever the folder holds, each figure as .pdf and .png (300 dpi):
 
-- convergence (curves.csv): per problem, the median over runs of the gap of the best noise-free
-  J so far, with the interquartile band; a curve ends where the tuner's last run stopped (a
-  marker shows where that is before the budget), gaps below 1e-8 are drawn at 1e-8;
-- ecdf (ecdf.csv): COCO's runtime ECDF over the 41 targets, pooled per dimension;
+- convergence (curves.csv): per problem, the median over runs of the gap of the recommendation's
+  noise-free J (what the tuner would hand over; the gap is on the instance's fixed reference
+  scale, 1 = J_ref), with the interquartile band; a curve ends where the tuner's last run
+  stopped (a marker shows where that is before the budget), gaps are drawn between 1e-8 and
+  1e2 (+∞ — no finite J yet — at the top);
+- ecdf (ecdf.csv): COCO's runtime ECDF over the 51 targets, pooled per dimension;
 - landscape (landscape.csv, and landscape.json for J* and ρ*): J over a two-gain box on a log
   colour scale, ρ*, and each tuner's path where the data has one: the iterates of the run
   folders given after the first folder (or the folder's own iterations.csv: a `tune` run or a
@@ -32,9 +34,10 @@ import matplotlib.patheffects as patheffects  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-# The smallest gap drawn: COCO's 41 targets go from 10^0 to 10^-8; a gap of 0 (the run found
-# J*) cannot be drawn on a log axis.
+# The gaps drawn: COCO's 51 targets go from 10^2 to 10^-8; a gap of 0 or below (J* reached or
+# beaten within the reference's precision) cannot be drawn on a log axis, nor can +∞.
 GAP_FLOOR = 1e-8
+GAP_CEILING = 1e2
 
 
 MARK_STEP = 0.11  # markers along a line every 11 % of the axes' diagonal
@@ -59,10 +62,12 @@ def median_curve(h):
     from 1 to the last experiment of its longest run. A run that stopped earlier keeps its final
     best value from then on (it spent no more experiments); nothing is drawn beyond the longest
     run."""
-    wide = h.pivot_table(index="experiments", columns=["instance", "repetition"], values="gap")
+    h = h.assign(recommended_gap=h["recommended_gap"].clip(upper=GAP_CEILING))  # +∞ at the top
+    wide = h.pivot_table(index="experiments", columns=["instance", "repetition"],
+                         values="recommended_gap")
     end = int(wide.index.max())
     wide = wide.reindex(range(1, end + 1)).ffill()
-    q = wide.quantile([0.25, 0.5, 0.75], axis=1).T.clip(lower=GAP_FLOOR)
+    q = wide.quantile([0.25, 0.5, 0.75], axis=1).T.clip(lower=GAP_FLOOR, upper=GAP_CEILING)
     return q
 
 
@@ -92,12 +97,12 @@ def convergence_figure(curves, budget=None, ncols=4):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlim(1, budget)
-        ax.set_ylim(GAP_FLOOR / 2, 2)
+        ax.set_ylim(GAP_FLOOR / 2, 2 * GAP_CEILING)
         ax.set_title(problem, fontsize=7)
         ax.grid(which="minor", alpha=0.1)
     plotting.bottom_xlabels(axes, ncols, "experiments")
     for ax in axes[::ncols]:
-        ax.set_ylabel("median gap\n" r"(clipped at $10^{-8}$)")
+        ax.set_ylabel("median gap of the\nrecommendation")
     handles, labels = plotting.unique_handles(axes)
     plotting.legend_in(legend_ax, handles, labels, ncol=min(4 if ncols > 2 else 2, len(labels)))
     return fig

@@ -25,8 +25,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // ------------------------------------------------------------------- COCO, worked by hand
 
-TEST(CocoTest, FortyOneTargetsByFifthsOfADecade) {
-  const std::vector<double> t = CocoTargets();
+TEST(CocoTest, FortyOneTargetsByFifthsOfADecadeBelowOne) {
+  const std::vector<double> t = CocoTargets(0, -8);
   ASSERT_EQ(t.size(), 41u);
   EXPECT_DOUBLE_EQ(t.front(), 1.0);
   EXPECT_DOUBLE_EQ(t[5], 0.1);
@@ -185,13 +185,13 @@ TEST(CompareTest, UnderNoiseLuckGainsNothingAndNoRecordBeatsTheNoiseFreeOptimum)
   const CompareResult r = RunCompareStudy(config, o);
   ASSERT_EQ(r.runs.size(), 4u);
   for (const CompareRun& run : r.runs) {
-    const double truth = r.instances[run.instance].truth.J_star;
+    const double truth = r.instances[run.instance].reference.J_star;
     for (double J : run.best_clean) EXPECT_GE(J, truth) << run.tuner;
     for (double J : run.recommended_clean) EXPECT_GE(J, truth) << run.tuner;
     if (run.tuner == "test-repeat-start") {
-      // Twelve noisy measurements of one point: its noise-free J never moves, the gap stays 1.
+      // Twelve noisy measurements of one point: its noise-free J never moves, nor does its gap.
       for (double J : run.best_clean) EXPECT_EQ(J, run.J0);
-      EXPECT_EQ(r.Gap(run, run.recommended_clean.back()), 1.0);
+      for (double J : run.recommended_clean) EXPECT_EQ(J, run.J0);
     }
   }
   fs::remove_all(dir);
@@ -219,11 +219,11 @@ TEST(CompareTest, RecommendationsAreGradedNoiseFreeWhereverTheyAre) {
   const GainBox& box = setup.gains.box;
   const GainVector centre = (box.lower.array() * box.upper.array()).sqrt().matrix();
   ASSERT_EQ(run.recommended_clean.size(), 5u);
-  // Experiments 1 and 2 (before the recommendation): the best measured point, ρ0.
+  // Experiment 1 (before the recommendation): the best measured point, ρ0.
   EXPECT_EQ(run.recommended_clean[0], run.J0);
-  EXPECT_EQ(run.recommended_clean[1], run.J0);
-  // From experiment 3 on: the recommended centre's noise-free J, though it was never measured.
-  for (std::size_t e = 2; e < 5; ++e) EXPECT_EQ(run.recommended_clean[e], setup.CleanJ(centre)) << e;
+  // From experiment 2 on — the recommendation was formed from experiments 1 and 2, right after
+  // the second — the recommended centre's noise-free J, though it was never measured.
+  for (std::size_t e = 1; e < 5; ++e) EXPECT_EQ(run.recommended_clean[e], setup.CleanJ(centre)) << e;
   EXPECT_NE(setup.CleanJ(centre), run.J0);
   for (double J : run.best_clean) EXPECT_EQ(J, run.J0);  // the record is of what was evaluated
   EXPECT_EQ(run.recommended, centre);

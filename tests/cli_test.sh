@@ -84,7 +84,7 @@ check "diverged run exits 1" test $? -eq 1
 check "diverged run reports its time" grep -q '"message":"diverged at t = ' "$WORK/div.json"
 check "diverged J is null, not NaN" grep -q '"J":null' "$WORK/div.json"
 
-# compare: same results on 1 and 2 threads; a tiny grid keeps it fast.
+# compare: same results on 1 and 2 threads.
 printf '[compare]\ngrid_points = 5\n' > "$WORK/cmp.toml"
 for n in 1 2; do
   "$BIN" compare --config "$WORK/cmp.toml" --tuners random,nlopt-ln_bobyqa,ift --repetitions 2 \
@@ -95,10 +95,11 @@ for f in curves.csv fixed_budget.csv fixed_target.csv ecdf.csv; do
   check "compare $f identical on 1 and 2 threads" cmp -s "$WORK/cmp1/$f" "$WORK/cmp2/$f"
 done
 check "compare summary written" grep -q "## Ranking" "$WORK/cmp1/SUMMARY.md"
-check "compare: the ground truth was cached once" test "$(ls "$WORK/truth" | wc -l)" -eq 1
+check "compare: the default config is paper's instance 1, graded on its shipped reference" \
+  grep -q "^config,1,2,.*shipped v" "$WORK/cmp1/reference.csv"
 # The benchmark suite: named problems and instances, the IOHprofiler export read back.
 "$BIN" problems > "$WORK/problems.txt"
-check "problems lists arc-swinging-6 with its dimension" grep -q "^arc-swinging-6 *dim 6" "$WORK/problems.txt"
+check "problems lists arc-swinging-5-bound with its dimension" grep -q "arc-swinging-5-bound *dim 5" "$WORK/problems.txt"
 printf '[compare]\ngrid_points = 4\n' > "$WORK/suite.toml"
 "$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
   --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/suite" \
@@ -106,8 +107,9 @@ printf '[compare]\ngrid_points = 4\n' > "$WORK/suite.toml"
 check "suite compare exits 0" test $? -eq 0
 check "suite: runs.csv has 2 problems × 2 instances × 2 tuners × 2 repetitions" \
   test "$(tail -n +2 "$WORK/suite/runs.csv" | wc -l)" -eq 16
-check "suite: the noisy problem shares the noise-free truth (2 instances → 2 files + 1)" \
-  test "$(ls "$WORK/truth" | wc -l)" -eq 3
+check "suite: graded on the shipped reference (nothing computed into the truth folder)" \
+  test "$(ls "$WORK/truth" 2>/dev/null | wc -l)" -eq 0
+check "suite: reference.csv names the shipped reference" grep -q "shipped v" "$WORK/suite/reference.csv"
 if /usr/bin/python3 -c 'import csv' 2>/dev/null; then
   /usr/bin/python3 "$(dirname "$0")/ioh_check.py" "$WORK/suite" > "$WORK/ioh.txt"
   check "IOHprofiler export agrees with curves.csv (independent parser)" test $? -eq 0

@@ -298,6 +298,36 @@ def load_curves(folder):
     return out
 
 
+def load_expected_values(folder):
+    """What each run's final value must be: curves.csv's last oracle_best_J of the run minus
+    reference.csv's J_star, floored at the reference's precision, as %.10e (1e300 when the run
+    never had a finite J): {(tuner, problem): sorted [(instance, experiments, f)]}."""
+    curves_path, ref_path = os.path.join(folder, "curves.csv"), os.path.join(folder, "reference.csv")
+    if not (os.path.exists(curves_path) and os.path.exists(ref_path)):
+        return None
+    with open(ref_path) as f:
+        ref = {(r["problem"], int(r["instance"])): (float(r["J_star"]), float(r["precision"]))
+               for r in csv.DictReader(f)}
+    last = {}
+    with open(curves_path) as f:
+        for row in csv.DictReader(f):
+            key = (row["tuner"], row["problem"], int(row["instance"]), int(row["repetition"]))
+            e = int(row["experiments"])
+            if key not in last or e > last[key][0]:
+                last[key] = (e, float(row["oracle_best_J"]))
+    out = {}
+    for (tuner, problem, instance, _), (e, J) in last.items():
+        if (problem, instance) not in ref:
+            fail(ref_path, f"no reference row for {problem} instance {instance}")
+            continue
+        J_star, precision = ref[(problem, instance)]
+        v = float(f"{max(J - J_star, precision):.10e}") if math.isfinite(J) else 1e300
+        out.setdefault((tuner, problem), []).append((instance, e, v))
+    for runs in out.values():
+        runs.sort()
+    return out
+
+
 def main(folder):
     ioh = folder if os.path.basename(os.path.normpath(folder)) == "ioh" else os.path.join(folder, "ioh")
     if not os.path.isdir(ioh):
@@ -355,7 +385,8 @@ def main(folder):
                                        "(DataSet compares them exactly)")
             n_runs += len(runs)
             exported[(tuner, m["name"])] = {"dimension": m["dim"],
-                                            "runs": sorted((i, ev) for i, ev, _ in entries)}
+                                            "runs": sorted((i, ev) for i, ev, _ in entries),
+                                            "values": sorted(entries)}
     curves = load_curves(compare_dir)
     if curves is not None:
         for key in sorted(set(curves) | set(exported)):
@@ -368,6 +399,12 @@ def main(folder):
             elif curves[key]["runs"] != exported[key]["runs"]:
                 fail(ioh, f"{key}: (instance, evaluations) of the runs {exported[key]['runs']} "
                           f"are not curves.csv's {curves[key]['runs']}")
+    expected = load_expected_values(compare_dir)
+    if expected is not None:
+        for key, runs in sorted(expected.items()):
+            if key in exported and exported[key]["values"] != runs:
+                fail(ioh, f"{key}: final values (instance, evaluations, f) {exported[key]['values']} are not "
+                          f"curves.csv's oracle_best_J − reference.csv's J_star floored at its precision: {runs}")
     finish()
     print(f"ioh_check: {len(infos)} .info files, {n_runs} runs as IOHanalyzer reads them (TWO_COL, "
           f"minimisation){', matching curves.csv' if curves is not None else ''}")

@@ -18,6 +18,8 @@
 #include "experiments/suite/problems.h"
 #include "experiments/suite/reference.h"
 #include "experiments/suite/truth.h"
+#include "lib/core/random.h"
+#include "lib/sim/cost.h"
 
 namespace tunebench {
 
@@ -167,7 +169,46 @@ void PrintPositions(const std::vector<int>& instances, const std::string& truth_
     }
     std::cout << fmt::format("  interior in: {} — {}\n", fmt::join(shares, ", "),
                              pass ? fmt::format("every gain interior in >= {:.0f} % of the instances", 100 * kInteriorShare)
-                                  : "NOT interior enough");
+                             : p.optimum_on_bound ? "declared: its optimum lies on a bound (the name says -bound)"
+                                                  : "NOT interior enough");
+  }
+}
+
+// Issue 20 item 5: each noisy problem's fixed σ, and what it means for J per instance: the
+// relative standard deviation of the measured J over kNoiseSeeds noise draws at the design's
+// median point (J ≈ J_design, the reference level before its cap) and at ρ*.
+constexpr int kNoiseSeeds = 16;
+
+double RelativeNoise(const StudySetup& setup, const GainVector& rho) {
+  const double clean = setup.CleanJ(rho);
+  double sum = 0, sum2 = 0;
+  Trace t;
+  ExperimentInput input;
+  input.gains = rho;
+  input.recording = TraceRecording::kTuning;
+  for (int k = 0; k < kNoiseSeeds; ++k) {
+    input.experiment_index = static_cast<std::uint64_t>(k);  // the noise stream
+    setup.runner->Run(input, &t);
+    const double J = t.status.ok() ? ComputeCost(t, setup.lambda.value) : NAN;
+    sum += J;
+    sum2 += J * J;
+  }
+  const double mean = sum / kNoiseSeeds;
+  return std::sqrt(std::max(0.0, sum2 / kNoiseSeeds - mean * mean)) / clean;
+}
+
+void PrintNoise(const std::vector<int>& instances, const std::string& truth_dir) {
+  std::cout << "problem                    instance  σ [rad, rad/s]  rel. sd of J at the design median  at ρ*\n";
+  for (const BenchmarkProblem& p : BenchmarkProblems()) {
+    if (p.noise_sigma == 0) continue;
+    for (int i : instances) {
+      const Config config = InstanceConfig(p, i);
+      const StudySetup setup = BuildSetup(config);
+      std::string note;
+      const InstanceReference ref = ResolveReference(p.base, i, config, truth_dir, 0, false, &note);
+      std::cout << fmt::format("{:26s} {:8d}  {:<14.3g}  {:<33.3g}  {:.3g}\n", p.name, i, p.noise_sigma,
+                               RelativeNoise(setup, DesignMedianPoint(setup, 0)), RelativeNoise(setup, ref.rho_star));
+    }
   }
 }
 
@@ -181,6 +222,9 @@ void RegisterProblemsCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("problems", "List the benchmark suite's problems and suites; "
                                                  "--positions: where each instance's optimum lies in its box.");
   cmd->add_flag("--positions", *positions, "list ρ*'s position in the box per instance (from the reference)");
+  auto noise = std::make_shared<bool>(false);
+  cmd->add_flag("--noise", *noise, "list each noisy problem's σ and the relative noise of J it gives per "
+                                   "instance (default instances 1-5)");
   cmd->add_option("--instances", *instances, "with --positions: the instances")->capture_default_str();
   cmd->add_option("--reference", *reference, "with --positions: a reference file instead of the shipped one");
   cmd->add_option("--truth-dir", *truth_dir, "where references of unshipped instances are cached")->capture_default_str();
@@ -192,6 +236,11 @@ void RegisterProblemsCommand(CLI::App& app, int* exit_code) {
     if (!show->empty()) {
       const std::vector<int> list = ParseInstances(*instances == "1-15" ? "1" : *instances);
       for (int i : list) std::cout << "# " << *show << " instance " << i << "\n" << ToToml(InstanceConfig(FindProblem(*show), i));
+      *exit_code = kExitOk;
+      return;
+    }
+    if (*noise) {
+      PrintNoise(ParseInstances(*instances == "1-15" ? "1-5" : *instances), *truth_dir);
       *exit_code = kExitOk;
       return;
     }

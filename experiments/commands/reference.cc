@@ -67,8 +67,8 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
   cmd->add_option("--instances", *instances, "instances, e.g. 1-15")->capture_default_str();
   cmd->add_option("--version", *version, "the new reference version, e.g. v2")->required();
   cmd->add_option("--out", *out, "the reference file to write")->required();
-  cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance key still "
-                                   "matches are kept, not recomputed");
+  cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance (number and "
+                                   "key) still matches are kept, not recomputed");
   cmd->add_option("--threads", *threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
   cmd->add_option("--direct-budget-per-gain", campaign->direct_budget_per_gain, "DIRECT-L's experiments per gain")
       ->check(CLI::Range(1, 100000))->capture_default_str();
@@ -112,8 +112,11 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
      try {
       const StudySetup setup = InstanceSetup(jobs[k].problem, jobs[k].instance);
       const std::string key = InstanceKey(setup.config);
-      for (const InstanceReference& r : kept) {
-        if (r.problem == jobs[k].problem && r.instance == jobs[k].instance && r.key == key) entries[k] = r;
+      for (const InstanceReference& r : kept) {  // the key is the instance: a renamed problem keeps it
+        if (r.instance == jobs[k].instance && r.key == key) {
+          entries[k] = r;
+          entries[k].problem = jobs[k].problem;
+        }
       }
       if (entries[k].key != key) {
         entries[k] = ComputeReference(setup, *campaign, 1);

@@ -15,13 +15,13 @@ namespace {
 
 constexpr double kNoiseLow = 0.01, kNoiseHigh = 0.05;  // fractions of RMS(y) at instance 1's ρ0
 
-// RMS(y) of each base problem's instance 1 at its ρ0 [rad] (SuiteTest.NoiseLevelsAreTheChosenOnes
-// recomputes them): the one scale the noise levels are chosen from.
+// RMS(y) of each base problem's instance 1 at its ρ0 [rad]: the one scale the noise levels are
+// chosen from (SuiteInstancesTest.NoiseLevelsAreFixedPerProblemInPhysicalUnits recomputes it).
 double NominalRms(const std::string& base) {
   if (base == "paper") return 0.0837;
-  if (base == "swinging-link") return 0.1;
-  if (base == "arc") return 0.1;
-  return 0.1;
+  if (base == "swinging-link") return 0.0686;
+  if (base == "arc") return 0.0506;
+  return 0.353;  // arc-swinging-5
 }
 
 // σ = fraction × RMS, two significant digits: one fixed number per problem.
@@ -37,8 +37,8 @@ std::vector<BenchmarkProblem> MakeProblems() {
   const std::vector<BenchmarkProblem> bases = {
       {"paper", "paper", "the paper's robust controller [kp, kd] on θ1 + θ2 = 0 (instance 1 is the paper's set-up)", 2, 0},
       {"swinging-link", "swinging-link", "robust controller with one PD pair per constraint on the time-varying h = 2 task", 4, 0},
-      {"arc", "arc", "Chen's adaptive robust controller [κ, k1, k2, ε] on θ1 + θ2 = 0 (non-smooth, a diverging region)", 4, 0},
-      {"arc-swinging-6", "arc-swinging-6", "ARC with P's diagonal [κ, k1, k2, ε, p_1, p_2] on the h = 2 swinging-link task", 6, 0},
+      {"arc", "arc", "Chen's adaptive robust controller [κ, k2, ε] on θ1 + θ2 = 0, adaptation gain k1 = 0.001 fixed (non-smooth, a diverging region below ε ≈ 0.01)", 3, 0},
+      {"arc-swinging-5-bound", "arc-swinging-5-bound", "ARC with P's diagonal [κ, k1, ε, p_1, p_2] on the h = 2 swinging-link task, k2 = 0.1 fixed; κ's optimum reaches its lower bound in 2 of instances 1–15 and in up to a third of other draws (it also tests bound handling)", 5, 0, 0, true},
   };
   std::vector<BenchmarkProblem> all = bases;
   for (const auto& [suffix, fraction] : {std::pair{"-noise-low", kNoiseLow}, std::pair{"-noise-high", kNoiseHigh}}) {
@@ -48,7 +48,7 @@ std::vector<BenchmarkProblem> MakeProblems() {
                      fmt::format("{}, measurement noise σ = {:g} rad on y and {:g} rad/s on ẏ "
                                  "(≈ {:g} % of RMS(y) at instance 1's ρ0)",
                                  b.description, sigma, sigma, 100 * fraction),
-                     b.dimension, fraction, sigma});
+                     b.dimension, fraction, sigma, b.optimum_on_bound});
     }
   }
   return all;
@@ -64,18 +64,28 @@ Config StructureOf(const std::string& base) {
     c.tuner.gains.lower = std::move(lower);
     c.tuner.gains.upper = std::move(upper);
   };
-  if (base == "swinging-link" || base == "arc-swinging-6") {
+  if (base == "swinging-link" || base == "arc-swinging-5-bound") {
     c.scenario.constraint = "swinging_link";
   }
   if (base == "swinging-link") {
     c.controller.robust.layout = "per_constraint";
-    box({0.1, 0.01, 0.1, 0.01}, {3000, 3000, 3000, 3000});  // [kp_1, kd_1, kp_2, kd_2]
+    box({0.1, 0.01, 0.1, 0.01}, {3e4, 3e4, 3e4, 3e4});  // [kp_1, kd_1, kp_2, kd_2]
   }
-  if (base == "arc" || base == "arc-swinging-6") c.controller.kind = "arc";
-  if (base == "arc") box({0.05, 1e-4, 1e-3, 0.01}, {500, 10, 10, 10});  // [κ, k1, k2, ε]
-  if (base == "arc-swinging-6") {
+  // ARC: ε's box reaches into the diverging region (ε ≲ 0.01 at 1 ms), where its optimum sits
+  // near the edge. A gain whose best value is 0 is fixed, not tuned (docs/tuners.md#interior-
+  // optima): k1 on the θ1 + θ2 = 0 task (J falls monotonically as k1 → 0: on its lower bound in
+  // 13 of 15 instances), fixed near that optimum; k2 on the swinging-link task (on its lower
+  // bound in 6 of 15), kept at its configured 0.1.
+  if (base == "arc" || base == "arc-swinging-5-bound") c.controller.kind = "arc";
+  if (base == "arc") {
+    c.controller.arc.k1 = 1e-3;
+    c.tuner.gains.names = {"kappa", "k2", "epsilon"};
+    box({0.05, 1e-3, 1e-3}, {500, 10, 10});
+  }
+  if (base == "arc-swinging-5-bound") {
     c.controller.arc.tune_P = true;
-    box({0.05, 0.01, 1e-4, 0.01, 0.01, 0.01}, {500, 1000, 10, 10, 100, 100});  // [κ, k1, k2, ε, p_1, p_2]
+    c.tuner.gains.names = {"kappa", "k1", "epsilon", "p_1", "p_2"};
+    box({1e-3, 0.01, 1e-4, 0.01, 0.01}, {500, 1000, 10, 100, 100});  // [κ, k1, ε, p_1, p_2]
   }
   return c;
 }

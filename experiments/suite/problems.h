@@ -28,6 +28,9 @@ struct BenchmarkProblem {
   // 1 at its ρ0, rounded to two digits (a test recomputes it); 0: noise-free.
   double noise_fraction = 0;
   double noise_sigma = 0;
+  // Declared (in its name, "-bound", and description): some coordinate of ρ* lies on a bound in
+  // many instances, so the problem also tests bound handling (docs/tuners.md#interior-optima).
+  bool optimum_on_bound = false;
 };
 
 // Every problem of the suite, in a fixed order (noise-free problems first).

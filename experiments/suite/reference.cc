@@ -114,6 +114,7 @@ void SettleReference(InstanceReference* r) {
   }
   const double spread = std::isfinite(second) ? second - r->J_star : kInf;
   r->precision = std::max(std::isfinite(spread) ? spread : 0.0, kRelativeFloor * std::abs(r->J_star));
+  r->J_ref = std::min(r->J_design, kReferenceCap * r->J_star);
 }
 
 ReferenceMethod PolishedMethod(const StudySetup& setup, const std::string& name, const GainVector& rho,
@@ -198,6 +199,18 @@ double ReferenceLevel(const StudySetup& setup, int threads, int* diverged) {
   return level;
 }
 
+GainVector DesignMedianPoint(const StudySetup& setup, int threads) {
+  const std::vector<GainVector> design = Design(setup.gains);
+  const std::vector<CostParts> parts = BatchCostParts(*setup.clean_runner, design, BatchWorkers(threads));
+  std::vector<std::pair<double, std::size_t>> J;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const double v = parts[i].Total(setup.lambda.value);
+    J.emplace_back(std::isfinite(v) ? v : kInf, i);
+  }
+  std::sort(J.begin(), J.end());
+  return design[J[J.size() / 2].second];
+}
+
 InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampaignOptions& options,
                                    int threads, const ProgressCallback& progress) {
   InstanceReference r;
@@ -205,7 +218,7 @@ InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampa
   r.names = setup.gains.names;
   r.J_rho0 = setup.CleanJ(setup.gains.initial);
   r.design_points = kDesignPoints;
-  r.J_ref = ReferenceLevel(setup, threads, &r.design_diverged);
+  r.J_design = ReferenceLevel(setup, threads, &r.design_diverged);
   r.experiments = kDesignPoints + 1;
   const int n = setup.gains.size();
   const auto runner = WithTuningRecording(setup.clean_runner);
@@ -252,8 +265,9 @@ InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampa
     m.experiments += s.experiments;
   }
   SettleReference(&r);
-  if (!(r.J_star < r.J_ref)) {
-    throw std::runtime_error(fmt::format("the campaign's J* = {} is not below J_ref = {}", r.J_star, r.J_ref));
+  if (!(r.J_star < r.J_design)) {
+    throw std::runtime_error(fmt::format("the campaign's J* = {} is not below the design's median J = {}",
+                                         r.J_star, r.J_design));
   }
   return r;
 }
@@ -264,7 +278,8 @@ nlohmann::json ReferenceToJson(const InstanceReference& r) {
     methods.push_back({{"name", m.name}, {"J", Number(m.J)}, {"rho", ToVector(m.rho)}, {"experiments", m.experiments}});
   }
   return {{"problem", r.problem}, {"instance", r.instance}, {"key", r.key}, {"names", r.names},
-          {"J_rho0", Number(r.J_rho0)}, {"J_ref", r.J_ref}, {"design_points", r.design_points},
+          {"J_rho0", Number(r.J_rho0)}, {"J_ref", r.J_ref}, {"J_design", r.J_design},
+          {"design_points", r.design_points},
           {"design_diverged", r.design_diverged}, {"J_star", r.J_star}, {"rho_star", ToVector(r.rho_star)},
           {"precision", r.precision}, {"confirmed_by", r.confirmed_by}, {"experiments", r.experiments},
           {"methods", methods}};
@@ -283,6 +298,7 @@ InstanceReference ReferenceFromJson(const nlohmann::json& j) {
   if (r.names.empty() || r.names.size() > 64) throw std::runtime_error("'names' must hold 1 … 64 gains");
   r.J_rho0 = j.at("J_rho0").is_null() ? kInf : j.at("J_rho0").get<double>();
   r.J_ref = FiniteAt(j, "J_ref");
+  r.J_design = FiniteAt(j, "J_design");
   r.J_star = FiniteAt(j, "J_star");
   r.precision = FiniteAt(j, "precision");
   r.rho_star = PositiveGains(j, "rho_star", r.names.size());
@@ -291,10 +307,10 @@ InstanceReference ReferenceFromJson(const nlohmann::json& j) {
   r.confirmed_by = j.at("confirmed_by").get<int>();
   r.experiments = j.at("experiments").get<int>();
   if (!(r.J_star < r.J_ref) || !(r.J_star >= 0) || !(r.precision >= 0) ||
-      !(r.precision < r.J_ref - r.J_star)) {
-    throw std::runtime_error(fmt::format("J* = {}, J_ref = {}, precision = {}: expected 0 <= J* < J_ref "
-                                         "and 0 <= precision < J_ref − J*",
-                                         r.J_star, r.J_ref, r.precision));
+      !(r.precision < r.J_ref - r.J_star) || r.J_ref != std::min(r.J_design, kReferenceCap * r.J_star)) {
+    throw std::runtime_error(fmt::format("J* = {}, J_ref = {}, J_design = {}, precision = {}: expected "
+                                         "0 <= J* < J_ref = min(J_design, {} J*) and 0 <= precision < J_ref − J*",
+                                         r.J_star, r.J_ref, r.J_design, r.precision, kReferenceCap));
   }
   if (r.design_points < 1 || r.design_diverged < 0 || r.design_diverged > r.design_points) {
     throw std::runtime_error("'design_points' / 'design_diverged' are out of range");

@@ -4,7 +4,9 @@
 // the same in every study (docs/tuners.md#grading):
 //   J_ref  the median noise-free J over a seeded Latin-hypercube design of kDesignPoints points
 //          in the instance's start box (log coordinates for log-scale gains) — "what a random
-//          start gives", independent of any run's start;
+//          start gives", independent of any run's start — capped at kReferenceCap · J*: where
+//          the typical start is catastrophic (ARC's chattering starts reach 10^4–10^5 · J*) the
+//          finest target 10^-8 still means J within ~10^-6 of J*;
 //   J*     the best noise-free J of a reference campaign stronger than any tuner in a study:
 //          the ground truth's procedure (a log grid in 2-D, multi-start BOBYQA otherwise), NLopt's
 //          DIRECT-L and pagmo's IPOP-CMA-ES, each best point polished by BOBYQA;
@@ -47,6 +49,7 @@ struct InstanceReference {
   std::vector<std::string> names;
   double J_rho0 = 0;    // noise-free J at the instance's ρ0 (tuner.initial_gains), for the goldens
   double J_ref = 0;
+  double J_design = 0;  // the design's median J (J_ref before the cap)
   int design_points = 0, design_diverged = 0;
   double J_star = 0;
   GainVector rho_star;
@@ -62,13 +65,14 @@ struct InstanceReference {
 
 // The campaign's effort; the defaults made the shipped references.
 struct ReferenceCampaignOptions {
-  int direct_budget_per_gain = 400;  // DIRECT-L: this × dimension experiments
-  int cmaes_budget_per_gain = 400;   // IPOP-CMA-ES: this × dimension experiments
+  int direct_budget_per_gain = 300;  // DIRECT-L: this × dimension experiments
+  int cmaes_budget_per_gain = 300;   // IPOP-CMA-ES: this × dimension experiments
   int polish_budget_per_gain = 100;  // BOBYQA polish of each method's best
   int grid_points = 40;              // 2-D: the ground truth's log grid
 };
 
 inline constexpr int kDesignPoints = 64;
+inline constexpr double kReferenceCap = 100;
 inline constexpr double kRelativeFloor = 1e-12;
 // Two polished points are in the same basin when every log10 coordinate is this close.
 inline constexpr double kBasinLog10 = 0.1;
@@ -77,9 +81,12 @@ inline constexpr double kBasinLog10 = 0.1;
 // cost (with λ), gain space and ρ0 — not noise, tuner options or compare keys.
 std::string InstanceKey(const Config& config);
 
-// J_ref of a noise-free set-up: the median over the design (diverged points count as +∞; when
+// The design's median J of a noise-free set-up (J_ref before its cap): the median over the design (diverged points count as +∞; when
 // more than half diverge, the largest finite J). `diverged` (may be null) counts them.
 double ReferenceLevel(const StudySetup& setup, int threads, int* diverged = nullptr);
+
+// The design point whose J is the design's median (the point "at J_design").
+GainVector DesignMedianPoint(const StudySetup& setup, int threads);
 
 // The campaign on a noise-free set-up; deterministic on any number of threads.
 InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampaignOptions& options,
