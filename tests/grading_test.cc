@@ -91,11 +91,16 @@ TEST(CocoGradingTest, SimulatedRestartsContinueRunsThatStoppedEarly) {
   in.Add(CocoRun{{1.0, 1.0, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01}}, 0, {0.1}, 12, 10);
   in.Add(CocoRun{{1.0, 1.0}}, 1, {0.1}, 13, 10);                   // alone in its group: never
   const auto c = EcdfContributions(in);
-  // Draws from group 0 pick run 0 (no hit, +2) or run 1 (hit at 3); the first hit decides.
+  // Each draw from group 0 is run 0 (no hit: +2 experiments) or run 1 (hit 3 experiments on),
+  // each with probability 1/2: hits at 2 + 3 = 5, 7 or 9 with probabilities 1/2, 1/4, 1/8, and
+  // none within 10 otherwise (expected share 7/8; 32 seeded draws estimate it).
   double total = 0;
-  for (std::size_t e = 0; e < c[0].hits.size(); ++e) total += c[0].hits[e];
-  EXPECT_NEAR(total, 1.0, 1e-12);  // every draw ends in a hit within 10 (2 + 2·k + 3 <= 10 mostly)
-  EXPECT_GT(c[0].hits[5], 0.3);    // the first draw is run 1 with probability 1/2
+  for (std::size_t e = 0; e < c[0].hits.size(); ++e) {
+    total += c[0].hits[e];
+    if (e != 5 && e != 7 && e != 9) EXPECT_EQ(c[0].hits[e], 0.0) << e;
+  }
+  EXPECT_NEAR(total, 0.875, 0.1);
+  EXPECT_NEAR(c[0].hits[5], 0.5, 0.2);
   EXPECT_EQ(c[1].hits[3], 1.0);
   double never = 0;
   for (double h : c[2].hits) never += h;
@@ -219,6 +224,8 @@ TEST(GradingTest, ARunThatBeatsTheReferenceIsReportedNotFolded) {
   std::getline(in, header);
   std::getline(in, row);
   EXPECT_THAT(row, HasSubstr("paper,1,nlopt-ln_bobyqa,0,"));
+  UseShippedReference();
+  EXPECT_EQ(ShippedReferenceVersion(), "v1");
   fs::remove_all(dir);
 }
 
@@ -254,9 +261,9 @@ TEST(GradingTest, RankingsAreOnCommonGround) {
   fs::remove_all(dir);
 }
 
-// A tuner whose first experiments diverge (the box's lowest corner of ARC: κ, k1, k2, ε all at
-// their lower bounds) and a start that diverges: gaps are +∞ until a finite J, never 0 or NaN,
-// and no file of the study holds a NaN.
+// A tuner whose first experiments diverge (the swinging-link box's upper corner: every gain at
+// its upper bound) and then re-measures ρ0: gaps are +∞ until a finite J, never 0 or NaN, and no
+// file of the study holds a NaN.
 class DivergeFirst final : public Tuner {
  public:
   std::string name() const override { return "diverge-first"; }
@@ -264,9 +271,7 @@ class DivergeFirst final : public Tuner {
  protected:
   void DoTune(Problem& problem, const GainVector& rho0, const TuneOptions&, TuneSummary* s) override {
     Trace t;
-    GainVector corner = problem.box().lower;
-    corner[3] *= 0.4;  // ε below the box's lower bound: projected onto it
-    for (int i = 0; i < 3 && problem.Run(problem.box().Project(corner), &t); ++i) {
+    for (int i = 0; i < 3 && problem.Run(problem.box().upper, &t); ++i) {
     }
     while (problem.Run(rho0, &t)) {
     }
@@ -283,12 +288,12 @@ TEST(GradingTest, DivergingExperimentsGiveInfiniteGapsAndNoNaNAnywhere) {
   config.compare.repetitions = 2;
   config.compare.budget = 6;
   CompareOptions o = Quiet(dir);
-  o.problems = {"arc", "arc-noise-high"};
+  o.problems = {"swinging-link", "swinging-link-noise-high"};
   o.instances = {3};
   const CompareResult r = RunCompareStudy(config, o);
-  const CompareRun& run = FindRun(r, "arc", 3, "test-diverge-first", 0);
+  const CompareRun& run = FindRun(r, "swinging-link-noise-high", 3, "test-diverge-first", 0);
   const StudySetup& s = *r.instances[run.instance].setup;
-  ASSERT_FALSE(std::isfinite(s.CleanJ(s.gains.box.lower))) << "the corner should diverge";
+  ASSERT_FALSE(std::isfinite(s.CleanJ(s.gains.box.upper))) << "the corner should diverge";
   for (int e = 0; e < 3; ++e) {
     EXPECT_EQ(r.Gap(run, run.best_clean[static_cast<std::size_t>(e)]), kInf) << e;
     EXPECT_EQ(r.Gap(run, run.recommended_clean[static_cast<std::size_t>(e)]), kInf) << e;

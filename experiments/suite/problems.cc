@@ -20,8 +20,8 @@ constexpr double kNoiseLow = 0.01, kNoiseHigh = 0.05;  // fractions of RMS(y) at
 double NominalRms(const std::string& base) {
   if (base == "paper") return 0.0837;
   if (base == "swinging-link") return 0.0686;
-  if (base == "arc") return 0.0506;
-  return 0.353;  // arc-swinging-5
+  if (base == "arc") return 0.0463;
+  return 0.353;  // arc-swinging-5-bound
 }
 
 // σ = fraction × RMS, two significant digits: one fixed number per problem.
@@ -37,7 +37,7 @@ std::vector<BenchmarkProblem> MakeProblems() {
   const std::vector<BenchmarkProblem> bases = {
       {"paper", "paper", "the paper's robust controller [kp, kd] on θ1 + θ2 = 0 (instance 1 is the paper's set-up)", 2, 0},
       {"swinging-link", "swinging-link", "robust controller with one PD pair per constraint on the time-varying h = 2 task", 4, 0},
-      {"arc", "arc", "Chen's adaptive robust controller [κ, k2, ε] on θ1 + θ2 = 0, adaptation gain k1 = 0.001 fixed (non-smooth, a diverging region below ε ≈ 0.01)", 3, 0},
+      {"arc", "arc", "Chen's adaptive robust controller [κ, k2, ε] on θ1 + θ2 = 0, adaptation gain k1 = 0.001 fixed (non-smooth)", 3, 0},
       {"arc-swinging-5-bound", "arc-swinging-5-bound", "ARC with P's diagonal [κ, k1, ε, p_1, p_2] on the h = 2 swinging-link task, k2 = 0.1 fixed; κ's optimum reaches its lower bound in 2 of instances 1–15 and in up to a third of other draws (it also tests bound handling)", 5, 0, 0, true},
   };
   std::vector<BenchmarkProblem> all = bases;
@@ -71,8 +71,8 @@ Config StructureOf(const std::string& base) {
     c.controller.robust.layout = "per_constraint";
     box({0.1, 0.01, 0.1, 0.01}, {3e4, 3e4, 3e4, 3e4});  // [kp_1, kd_1, kp_2, kd_2]
   }
-  // ARC: ε's box reaches into the diverging region (ε ≲ 0.01 at 1 ms), where its optimum sits
-  // near the edge. A gain whose best value is 0 is fixed, not tuned (docs/tuners.md#interior-
+  // ARC: ε's box reaches 10^-3 (10^-4 on the swinging task), below where the adaptive ARC
+  // diverged at 1 ms. A gain whose best value is 0 is fixed, not tuned (docs/tuners.md#interior-
   // optima): k1 on the θ1 + θ2 = 0 task (J falls monotonically as k1 → 0: on its lower bound in
   // 13 of 15 instances), fixed near that optimum; k2 on the swinging-link task (on its lower
   // bound in 6 of 15), kept at its configured 0.1.

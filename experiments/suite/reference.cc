@@ -99,21 +99,17 @@ void SettleReference(InstanceReference* r) {
     }
   }
   if (!std::isfinite(r->J_star)) throw std::runtime_error("no method of the campaign found a finite J");
-  // The precision: how far the best two independent methods' polished J lie apart (J* is
-  // only as certain as its confirmation), at least kRelativeFloor · J*.
-  double second = kInf;
-  bool best_seen = false;
+  // The precision: the spread of the polished points in ρ*'s basin — the methods that reached
+  // it and the confirmation polishes from perturbed ρ* — at least kRelativeFloor · J*.
+  double spread = 0;
   r->confirmed_by = 0;
   for (const ReferenceMethod& m : r->methods) {
-    if (m.J == r->J_star && !best_seen) {
-      best_seen = true;
-    } else {
-      second = std::min(second, m.J);
+    if (std::isfinite(m.J) && SameBasin(m.rho, r->rho_star)) {
+      ++r->confirmed_by;
+      spread = std::max(spread, m.J - r->J_star);
     }
-    if (std::isfinite(m.J) && SameBasin(m.rho, r->rho_star)) ++r->confirmed_by;
   }
-  const double spread = std::isfinite(second) ? second - r->J_star : kInf;
-  r->precision = std::max(std::isfinite(spread) ? spread : 0.0, kRelativeFloor * std::abs(r->J_star));
+  r->precision = std::max(spread, kRelativeFloor * std::abs(r->J_star));
   r->J_ref = std::min(r->J_design, kReferenceCap * r->J_star);
 }
 
@@ -265,6 +261,18 @@ InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampa
     m.experiments += s.experiments;
   }
   SettleReference(&r);
+  // Two confirmation polishes from ρ* moved by ±5 % per gain (seeded signs): where they end
+  // measures how sharply the basin pins J* down, whether or not another method reached it.
+  Random signs(StreamSeed(Fnv1a64("reference confirmation"), 0));
+  const GainVector best = r.rho_star;
+  for (int k = 1; k <= 2; ++k) {
+    GainVector start = best;
+    for (Eigen::Index i = 0; i < start.size(); ++i) start[i] *= signs.Uniform() < 0.5 ? 0.95 : 1.05;
+    ReferenceMethod m = PolishedMethod(setup, fmt::format("confirm-{}", k), setup.gains.box.Project(start), options);
+    r.experiments += m.experiments;
+    r.methods.push_back(std::move(m));
+  }
+  SettleReference(&r);
   if (!(r.J_star < r.J_design)) {
     throw std::runtime_error(fmt::format("the campaign's J* = {} is not below the design's median J = {}",
                                          r.J_star, r.J_design));
@@ -409,6 +417,8 @@ void UseReferenceFile(const std::string& path) {
   for (InstanceReference& r : file->entries) r.source = fmt::format("{} ({})", file->version, path);
   Override() = std::move(file);
 }
+
+void UseShippedReference() { Override().reset(); }
 
 const std::string& ShippedReferenceVersion() { return LoadShipped().version; }
 const std::vector<InstanceReference>& ShippedReferences() { return LoadShipped().entries; }

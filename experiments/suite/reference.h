@@ -10,9 +10,11 @@
 //   J*     the best noise-free J of a reference campaign stronger than any tuner in a study:
 //          the ground truth's procedure (a log grid in 2-D, multi-start BOBYQA otherwise), NLopt's
 //          DIRECT-L and pagmo's IPOP-CMA-ES, each best point polished by BOBYQA;
-//   precision  how far J* is from certain: the difference between the best and the second-best
-//          method's polished J (at least kRelativeFloor · J*); targets below
-//          precision/(J_ref − J*) are "not gradable" and left out of every statistic.
+//   precision  how sharply J* is pinned down: the spread of the polished points in ρ*'s basin —
+//          the methods that reached it and two confirmation polishes from ρ* moved by ±5 % —
+//          at least kRelativeFloor · J*; targets below precision/(J_ref − J*) are "not
+//          gradable" and left out of every statistic. (That J* might lie in a basin no method
+//          found is what beaten_reference.csv and `reference fold` are for.)
 //
 // The suite's references are shipped in the repository (experiments/suite/reference/*.json,
 // compiled into the binary), so a fresh clone grades exactly as this one does. Each entry holds
@@ -106,6 +108,8 @@ const InstanceReference* ShippedReference(const std::string& problem, int instan
 // verified now; ConfigError naming the file and the field otherwise): `compare --reference`,
 // `problems --positions --reference`, to try a reference before shipping it.
 void UseReferenceFile(const std::string& path);
+// Back to the shipped reference (undoes UseReferenceFile).
+void UseShippedReference();
 // The shipped references' version ("v1", ...) and every entry.
 const std::string& ShippedReferenceVersion();
 const std::vector<InstanceReference>& ShippedReferences();
