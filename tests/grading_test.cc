@@ -225,7 +225,7 @@ TEST(GradingTest, ARunThatBeatsTheReferenceIsReportedNotFolded) {
   std::getline(in, row);
   EXPECT_THAT(row, HasSubstr("paper,1,nlopt-ln_bobyqa,0,"));
   UseShippedReference();
-  EXPECT_EQ(ShippedReferenceVersion(), "v1");
+  EXPECT_EQ(ShippedReferenceVersion(), "v2");
   fs::remove_all(dir);
 }
 
