@@ -53,8 +53,9 @@ void RegisterCompareCommand(CLI::App& app, int* exit_code) {
   auto budget = std::make_shared<int>(0);
   CLI::App* cmd = app.add_subcommand(
       "compare", "Benchmark tuners on a suite of tuning problems (or the config's one problem), "
-                 "graded on noise-free values the way COCO does: ERT, runtime ECDFs over 41 "
-                 "targets, fixed-budget views, ranking, what tuning costs the plant.");
+                 "graded the way COCO and Nevergrad do: the recommendation's noise-free J on "
+                 "each instance's fixed, shipped reference scale; ERT, runtime ECDFs over 51 "
+                 "targets, fixed-budget views, rankings on common ground, what tuning costs the plant.");
   cmd->add_option("--config", *config_path, "TOML config ([compare], [tuner.*]; without --suite "
                                             "or --problems also the problem itself)")
       ->check(CLI::ExistingFile);
