@@ -114,6 +114,26 @@ if /usr/bin/python3 -c 'import csv' 2>/dev/null; then
   /usr/bin/python3 "$(dirname "$0")/ioh_check.py" "$WORK/suite" > "$WORK/ioh.txt"
   check "IOHprofiler export agrees with curves.csv (independent parser)" test $? -eq 0
 fi
+# reference show / fold: a point reported by a study is re-evaluated, polished and added as a
+# method of its instance in a new version; a row naming the wrong gains is refused by line.
+"$BIN" reference show > "$WORK/refshow.txt"
+check "reference show lists the shipped version" grep -q "^shipped reference v" "$WORK/refshow.txt"
+"$BIN" reference build --problems paper --instances 1 --version t1 --out "$WORK/ref1.json" \
+  --direct-budget-per-gain 10 --cmaes-budget-per-gain 10 --polish-budget-per-gain 10 --grid-points 5 > /dev/null 2>&1
+check "reference build (tiny campaign) exits 0" test $? -eq 0
+mkdir -p "$WORK/beat"
+printf 'problem,instance,tuner,repetition,J,J_star,precision,rho\npaper,1,me,0,0.049,0.049,1e-14,kp=5.3;kd=1.03\n' \
+  > "$WORK/beat/beaten_reference.csv"
+"$BIN" reference fold --reference "$WORK/ref1.json" --compare "$WORK/beat" --version t2 --out "$WORK/ref2.json" > "$WORK/fold.txt" 2>&1
+check "reference fold exits 0" test $? -eq 0
+check "reference fold adds the point as a method" grep -q '"folded: me repetition 0' "$WORK/ref2.json"
+check "reference fold writes the new version" grep -q '"version": "t2"' "$WORK/ref2.json"
+printf 'problem,instance,tuner,repetition,J,J_star,precision,rho\npaper,1,me,0,0.049,0.049,1e-14,kappa=5\n' \
+  > "$WORK/beat/beaten_reference.csv"
+"$BIN" reference fold --reference "$WORK/ref1.json" --compare "$WORK/beat" --version t3 --out "$WORK/ref3.json" > /dev/null 2> "$WORK/err.txt"
+check "reference fold with wrong gains: exit 2" test $? -eq 2
+check "reference fold names the line" grep -q "beaten_reference.csv' line 2" "$WORK/err.txt"
+check "reference fold wrote nothing on error" test ! -e "$WORK/ref3.json"
 # The same suite study cut into 3 shards and merged gives the same bits.
 for k in 0 1 2; do
   "$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \

@@ -24,11 +24,12 @@ namespace {
 namespace fs = std::filesystem;
 constexpr std::size_t kMaxReferenceFileBytes = 64u << 20;
 
-std::vector<InstanceReference> ReadFile(const std::string& path, std::string* version) {
+std::vector<InstanceReference> ReadFile(const std::string& path, std::string* version,
+                                        ReferenceCampaignOptions* campaign = nullptr) {
   std::string text, error;
   if (!ReadInputFile(path, kMaxReferenceFileBytes, &text, &error)) throw ConfigError(error);
   try {
-    return ReadReferenceFile(text, version);
+    return ReadReferenceFile(text, version, campaign);
   } catch (const std::exception& e) {
     throw ConfigError(fmt::format("reference file '{}' is unusable: {}", path, e.what()));
   }
@@ -187,7 +188,8 @@ void RegisterFold(CLI::App& parent, int* exit_code) {
     CheckVersion(*version);
     CheckOutputFile(*out);
     std::string old_version;
-    std::vector<InstanceReference> entries = ReadFile(*reference, &old_version);
+    ReferenceCampaignOptions campaign;  // the file's own: its methods were polished with it
+    std::vector<InstanceReference> entries = ReadFile(*reference, &old_version, &campaign);
     int folded = 0;
     for (const std::string& dir : *compare_dirs) {
       const std::string path = (fs::path(dir) / "beaten_reference.csv").string();
@@ -215,7 +217,7 @@ void RegisterFold(CLI::App& parent, int* exit_code) {
           const GainVector rho = setup.gains.box.Project(ParseGains(f[7], it->names));
           // The point, re-evaluated here and polished like every method's best of the campaign.
           const ReferenceMethod m = PolishedMethod(
-              setup, fmt::format("folded: {} repetition {} ({})", f[2], f[3], dir), rho);
+              setup, fmt::format("folded: {} repetition {} ({})", f[2], f[3], dir), rho, campaign);
           it->methods.push_back(m);
           it->experiments += m.experiments;
           ++folded;
@@ -228,7 +230,7 @@ void RegisterFold(CLI::App& parent, int* exit_code) {
       }
     }
     for (InstanceReference& r : entries) SettleReference(&r);  // J*, ρ*, precision with the new methods
-    WriteFileAtomically(*out, ReferenceFileText(*version, entries, ReferenceCampaignOptions{}));
+    WriteFileAtomically(*out, ReferenceFileText(*version, entries, campaign));
     std::cout << fmt::format("folded {} point(s); wrote {} (version {})\n", folded, *out, *version);
     *exit_code = kExitOk;
   });

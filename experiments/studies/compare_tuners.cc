@@ -217,7 +217,13 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
           config.compare.noise_fraction * std::sqrt(t.y.squaredNorm() / t.y.size());
     }
     if (options.budget_per_gain > 0) {
-      c.compare.budget = options.budget_per_gain * BuildSetup(c).gains.size();
+      const long long budget = static_cast<long long>(options.budget_per_gain) * BuildSetup(c).gains.size();
+      if (budget > kMaxCompareBudget) {
+        throw ConfigError(fmt::format("--budget-per-gain = {} gives the configuration's problem a budget of {}: "
+                                      "expected at most {} experiments per run",
+                                      options.budget_per_gain, budget, kMaxCompareBudget));
+      }
+      c.compare.budget = static_cast<int>(budget);
     }
     inst.setup = std::make_shared<const StudySetup>(BuildSetup(c));
     out.push_back(std::move(inst));
@@ -233,7 +239,16 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
       inst.instance = i;
       Config c = InstanceConfig(p, i, lambda[p.base]);
       c.compare = config.compare;
-      if (options.budget_per_gain > 0) c.compare.budget = options.budget_per_gain * p.dimension;
+      if (options.budget_per_gain > 0) {
+        if (static_cast<long long>(options.budget_per_gain) * p.dimension > kMaxCompareBudget) {
+          throw ConfigError(fmt::format("--budget-per-gain = {} gives problem '{}' ({} gains) a budget of {}: "
+                                        "expected at most {} experiments per run",
+                                        options.budget_per_gain, p.name, p.dimension,
+                                        static_cast<long long>(options.budget_per_gain) * p.dimension,
+                                        kMaxCompareBudget));
+        }
+        c.compare.budget = options.budget_per_gain * p.dimension;
+      }
       // Every tuner table of the user's config reaches the instance; the instance keeps its
       // gain space and ρ0 (the problem's), and compare sets budget and seed per run.
       Config::Tuner tuner = config.tuner;

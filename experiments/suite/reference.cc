@@ -354,9 +354,17 @@ std::string ReferenceFileText(const std::string& version, const std::vector<Inst
   return j.dump(1) + "\n";
 }
 
-std::vector<InstanceReference> ReadReferenceFile(const std::string& text, std::string* version) {
+std::vector<InstanceReference> ReadReferenceFile(const std::string& text, std::string* version,
+                                                 ReferenceCampaignOptions* campaign) {
   const nlohmann::json j = nlohmann::json::parse(text);
   *version = j.at("version").get<std::string>();
+  if (campaign != nullptr && j.contains("campaign")) {
+    const nlohmann::json& c = j.at("campaign");
+    campaign->grid_points = c.value("grid_points", campaign->grid_points);
+    campaign->direct_budget_per_gain = c.value("direct_budget_per_gain", campaign->direct_budget_per_gain);
+    campaign->cmaes_budget_per_gain = c.value("cmaes_budget_per_gain", campaign->cmaes_budget_per_gain);
+    campaign->polish_budget_per_gain = c.value("polish_budget_per_gain", campaign->polish_budget_per_gain);
+  }
   if (version->empty() || version->size() > 32) throw std::runtime_error("'version' must be 1 … 32 characters");
   const auto& entries = j.at("entries");
   if (!entries.is_array() || entries.size() > kMaxReferenceEntries) {

@@ -131,6 +131,8 @@ InstanceReference ReferenceFromJson(const nlohmann::json& j);
 // A whole reference file: {"version", "created", "campaign", "entries": [...]}.
 std::string ReferenceFileText(const std::string& version, const std::vector<InstanceReference>& entries,
                               const ReferenceCampaignOptions& options);
-std::vector<InstanceReference> ReadReferenceFile(const std::string& text, std::string* version);
+// `campaign` (may be null) receives the file's campaign options (the defaults where absent).
+std::vector<InstanceReference> ReadReferenceFile(const std::string& text, std::string* version,
+                                                 ReferenceCampaignOptions* campaign = nullptr);
 
 }  // namespace tunebench
