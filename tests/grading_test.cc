@@ -124,7 +124,9 @@ TEST(ReferenceTest, EveryShippedEntryValidatesAndCoversTheSuite) {
       EXPECT_LE(r->GapPrecision(), 1e-2) << p.name << " " << i << ": the reference cannot grade finely";
       // ρ* reruns to J* (the shipped numbers are this build's bits).
       const StudySetup s = BuildSetup(InstanceConfig(p, i));
-      if (i <= 2) EXPECT_EQ(s.CleanJ(r->rho_star), r->J_star) << p.name << " " << i;
+      if (i <= 2) {
+        EXPECT_EQ(s.CleanJ(r->rho_star), r->J_star) << p.name << " " << i;
+      }
     }
   }
 }

@@ -607,8 +607,7 @@ std::vector<EcdfContribution> Contributions(const CompareResult& result) {
 // scope's problems, among the tuners that ran every problem of the scope (common ground); the
 // others are listed as not applicable. Intervals by resampling the scope's clusters (base
 // instances) with replacement 500 times.
-void Rank(const Config& config, const std::vector<EcdfContribution>& contributions,
-          CompareResult* result, Random& boot) {
+void Rank(const std::vector<EcdfContribution>& contributions, CompareResult* result, Random& boot) {
   std::vector<std::pair<std::string, std::vector<std::string>>> scopes = {{"all problems", result->problems}};
   std::vector<int> dims;
   for (const CompareInstance& inst : result->instances) {
@@ -742,7 +741,7 @@ void AllStatistics(const Config& config, CompareResult* result) {
       result->pooled.emplace_back(st.problem, std::move(st));
     }
   }
-  Rank(config, contributions, result, boot);
+  Rank(contributions, result, boot);
 }
 
 }  // namespace
