@@ -97,7 +97,9 @@ TEST(CocoGradingTest, SimulatedRestartsContinueRunsThatStoppedEarly) {
   double total = 0;
   for (std::size_t e = 0; e < c[0].hits.size(); ++e) {
     total += c[0].hits[e];
-    if (e != 5 && e != 7 && e != 9) EXPECT_EQ(c[0].hits[e], 0.0) << e;
+    if (e != 5 && e != 7 && e != 9) {
+      EXPECT_EQ(c[0].hits[e], 0.0) << e;
+    }
   }
   EXPECT_NEAR(total, 0.875, 0.1);
   EXPECT_NEAR(c[0].hits[5], 0.5, 0.2);
