@@ -217,7 +217,7 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
           config.compare.noise_fraction * std::sqrt(t.y.squaredNorm() / t.y.size());
     }
     if (options.budget_per_gain > 0) {
-      const long long budget = static_cast<long long>(options.budget_per_gain) * BuildSetup(c).gains.size();
+      const long long budget = static_cast<long long>(options.budget_per_gain) * clean.gains.size();
       if (budget > kMaxCompareBudget) {
         throw ConfigError(fmt::format("--budget-per-gain = {} gives the configuration's problem a budget of {}: "
                                       "expected at most {} experiments per run",

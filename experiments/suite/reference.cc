@@ -169,42 +169,52 @@ std::string InstanceKey(const Config& config) {
   return fmt::format("{:016x}", Fnv1a64(std::string(kKeyVersion) + "\n" + CanonicalValues(c)));
 }
 
-double ReferenceLevel(const StudySetup& setup, int threads, int* diverged) {
-  const std::vector<GainVector> design = Design(setup.gains);
-  const std::vector<CostParts> parts = BatchCostParts(*setup.clean_runner, design, BatchWorkers(threads));
-  std::vector<double> J;
-  int failed = 0;
-  for (const CostParts& p : parts) {
-    const double v = p.Total(setup.lambda.value);
-    J.push_back(std::isfinite(v) ? v : kInf);
-    if (!std::isfinite(v)) ++failed;
+namespace {
+
+// The design's points and their noise-free J (+∞ for a diverged one), sorted by J (with the
+// point's index): what J_ref and the point "at J_design" are read from.
+struct EvaluatedDesign {
+  std::vector<GainVector> points;
+  std::vector<std::pair<double, std::size_t>> by_J;
+};
+
+EvaluatedDesign EvaluateDesign(const StudySetup& setup, int threads) {
+  EvaluatedDesign d;
+  d.points = Design(setup.gains);
+  const std::vector<CostParts> parts = BatchCostParts(*setup.clean_runner, d.points, BatchWorkers(threads));
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const double v = parts[i].Total(setup.lambda.value);
+    d.by_J.emplace_back(std::isfinite(v) ? v : kInf, i);
   }
-  if (diverged != nullptr) *diverged = failed;
-  std::sort(J.begin(), J.end());
+  std::sort(d.by_J.begin(), d.by_J.end());
+  return d;
+}
+
+}  // namespace
+
+double ReferenceLevel(const StudySetup& setup, int threads, int* diverged) {
+  const EvaluatedDesign d = EvaluateDesign(setup, threads);
+  const auto& J = d.by_J;
+  if (diverged != nullptr) {
+    *diverged = static_cast<int>(std::count_if(J.begin(), J.end(), [](const auto& p) { return !std::isfinite(p.first); }));
+  }
   // The median of an even count: the mean of the middle two (both finite, or the upper one ∞).
   const std::size_t m = J.size() / 2;
-  double level = 0.5 * (J[m - 1] + J[m]);
+  double level = 0.5 * (J[m - 1].first + J[m].first);
   if (!std::isfinite(level)) {
-    const auto last_finite = std::find_if(J.rbegin(), J.rend(), [](double v) { return std::isfinite(v); });
+    const auto last_finite = std::find_if(J.rbegin(), J.rend(), [](const auto& p) { return std::isfinite(p.first); });
     if (last_finite == J.rend()) {
       throw ConfigError("J_ref: every point of the design in the start box diverged; the problem "
                         "has no finite reference level (narrow tuner.gains.start_*)");
     }
-    level = *last_finite;
+    level = last_finite->first;
   }
   return level;
 }
 
 GainVector DesignMedianPoint(const StudySetup& setup, int threads) {
-  const std::vector<GainVector> design = Design(setup.gains);
-  const std::vector<CostParts> parts = BatchCostParts(*setup.clean_runner, design, BatchWorkers(threads));
-  std::vector<std::pair<double, std::size_t>> J;
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    const double v = parts[i].Total(setup.lambda.value);
-    J.emplace_back(std::isfinite(v) ? v : kInf, i);
-  }
-  std::sort(J.begin(), J.end());
-  return design[J[J.size() / 2].second];
+  const EvaluatedDesign d = EvaluateDesign(setup, threads);
+  return d.points[d.by_J[d.by_J.size() / 2].second];
 }
 
 InstanceReference ComputeReference(const StudySetup& setup, const ReferenceCampaignOptions& options,
