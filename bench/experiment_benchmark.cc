@@ -233,7 +233,7 @@ BENCHMARK(BM_Landscape)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit
 struct IftFixture {
   StudySetup setup = BuildSetup(Config{});
   GainVector rho = setup.gains.initial;
-  double s = setup.config.tuner.ift.injection_scale;
+  double s = setup.config.tuner.options.Table<IftTuner::Options>("ift").injection_scale;
 };
 
 void BM_IftIteration(benchmark::State& state) {

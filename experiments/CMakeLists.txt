@@ -27,7 +27,6 @@ add_library(tunebench_experiments
   studies/verdict.cc
   sweep/sweep.cc
   sweep/tuning_run.cc
-  tuner_registry.cc
   commands/sweep.cc
 )
 target_include_directories(tunebench_experiments PUBLIC ${PROJECT_SOURCE_DIR})

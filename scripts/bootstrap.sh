@@ -15,6 +15,8 @@ PACKAGES=(
   # tests/notebook_test.sh executes notebooks-data/tunebench.ipynb headless (skipped without them)
   jupyter-nbconvert python3-ipykernel python3-nbformat
   libpagmo-dev
+  # lib/model/kdl_manipulator.h: serial manipulators from URDF (Orocos KDL, kdl_parser, urdfdom)
+  liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
   # tests/slurm_test.sh starts its own single-node cluster from these (no system service is used)
   slurmctld slurmd slurm-client munge
 )

@@ -416,18 +416,20 @@ TEST(ArcTest, InvalidOptionsThrowNamingTheField) {
         ArcController c(s.system, 1, o);
         ADD_FAILURE() << f.name << " = " << bad << " accepted";
       } catch (const std::invalid_argument& e) {
-        EXPECT_THAT(e.what(), HasSubstr(std::string("controller.arc.") + f.name)) << bad;
+        EXPECT_THAT(e.what(), HasSubstr(std::string(f.name) + " = ")) << bad;
       }
     }
   }
   auto expect_p_rejected = [&](const Eigen::MatrixXd& P, int h, const char* what) {
     ArcController::Options o;
-    o.P = P;
+    for (Eigen::Index i = 0; i < P.rows(); ++i) {
+      for (Eigen::Index j = 0; j < P.cols(); ++j) o.P.push_back(P(i, j));  // row-major
+    }
     try {
       ArcController c(s.system, h, o);
       ADD_FAILURE() << what << " accepted";
     } catch (const std::invalid_argument& e) {
-      EXPECT_THAT(e.what(), HasSubstr("controller.arc.P")) << what;
+      EXPECT_THAT(e.what(), HasSubstr("P ")) << what;
     }
   };
   expect_p_rejected(Eigen::MatrixXd::Constant(1, 1, -1.0), 1, "P = -1");
@@ -442,7 +444,7 @@ TEST(ArcTest, InvalidOptionsThrowNamingTheField) {
   expect_p_rejected(Eigen::MatrixXd::Identity(2, 2), 1, "2 × 2 P for h = 1");
   // Valid P is accepted.
   ArcController::Options ok;
-  ok.P = Eigen::MatrixXd::Constant(1, 1, 2.0);
+  ok.P = {2.0};
   EXPECT_NO_THROW(ArcController(s.system, 1, ok));
 }
 

@@ -14,7 +14,8 @@
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/suite/problems.h"
 #include "experiments/suite/truth.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 
 namespace tunebench {
 namespace {
@@ -169,8 +170,8 @@ CompareOptions QuietOptions(const fs::path& dir, int threads) {
 
 TEST(CompareTest, UnderNoiseLuckGainsNothingAndNoRecordBeatsTheNoiseFreeOptimum) {
   static const bool registered = [] {
-    TunerRegistry::Global().Register("test-repeat-start", "re-measures ρ0 (tests only)",
-                                     [](const Config&) { return std::make_unique<RepeatStart>(); });
+    Tuners().Add<NoOptions>("test-repeat-start", "re-measures ρ0 (tests only)", "test-repeat-start",
+                            [](const NoOptions&) -> std::unique_ptr<Tuner> { return std::make_unique<RepeatStart>(); });
     return true;
   }();
   ASSERT_TRUE(registered);
@@ -199,8 +200,8 @@ TEST(CompareTest, UnderNoiseLuckGainsNothingAndNoRecordBeatsTheNoiseFreeOptimum)
 
 TEST(CompareTest, RecommendationsAreGradedNoiseFreeWhereverTheyAre) {
   static const bool registered = [] {
-    TunerRegistry::Global().Register("test-recommend-elsewhere", "recommends an unmeasured point (tests only)",
-                                     [](const Config&) { return std::make_unique<RecommendElsewhere>(); });
+    Tuners().Add<NoOptions>("test-recommend-elsewhere", "recommends an unmeasured point (tests only)", "test-recommend-elsewhere",
+                            [](const NoOptions&) -> std::unique_ptr<Tuner> { return std::make_unique<RecommendElsewhere>(); });
     return true;
   }();
   ASSERT_TRUE(registered);

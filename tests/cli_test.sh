@@ -160,7 +160,7 @@ check "unknown problem: nothing written" test ! -e "$WORK/cmpbad"
 check "tuner of the wrong dimension: exit 2, before anything" test $? -eq 2 -a ! -e "$WORK/cmpbad"
 "$BIN" compare --tuners nosuch --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown tuner: exit 2" test $? -eq 2
-check "unknown tuner named" grep -q "tuner.kind' = \"nosuch\"" "$WORK/err.txt"
+check "unknown tuner named by its flag's key" grep -q "compare.tuners' = \"nosuch\"" "$WORK/err.txt"
 check "unknown tuner: nothing written" test ! -e "$WORK/cmpbad"
 
 # sweep: run ids, shards that partition the list, thread-count independence, resume, Slurm,

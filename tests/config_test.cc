@@ -11,6 +11,9 @@
 #include "experiments/setup/setup.h"
 #include "lib/sim/scenario.h"
 #include "tests/golden/golden.h"
+#include "tuners/ift/ift_tuner.h"
+#include "lib/model/uncertainty.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
@@ -88,18 +91,18 @@ TEST(ConfigTest, DefaultsBuildThePaperScenario) {
 
 TEST(ConfigTest, WrittenConfigReadsBackIdentically) {
   Config config;
-  config.controller.kp = 12.345678901234567;
+  config.controller.options.Table<RobustController::Options>("robust").kp = 12.345678901234567;
   config.cost.lambda = LambdaSetting{false, 0.1};
   config.scenario.uncertainty.kind = "random";
-  config.scenario.uncertainty.bounds = {0.1, 0.05};
-  config.scenario.uncertainty.seed = 42;
-  config.tuner.ift.gauss_newton = false;
+  config.scenario.uncertainty.options.Table<RandomOffsetOptions>("random").bounds = {0.1, 0.05};
+  config.scenario.uncertainty.options.Table<RandomOffsetOptions>("random").seed = 42;
+  config.tuner.options.Table<IftTuner::Options>("ift").gauss_newton = false;
   const std::string text = ToToml(config);
   const Config back = ParseConfig(text, "roundtrip.toml");
   EXPECT_EQ(ToToml(back), text);
-  EXPECT_EQ(back.controller.kp, config.controller.kp);
+  EXPECT_EQ(back.controller.options.Table<RobustController::Options>("robust").kp, config.controller.options.Table<RobustController::Options>("robust").kp);
   EXPECT_FALSE(back.cost.lambda.calibrated);
-  EXPECT_EQ(back.scenario.uncertainty.seed, 42u);
+  EXPECT_EQ(back.scenario.uncertainty.options.Table<RandomOffsetOptions>("random").seed, 42u);
 }
 
 // λ's value (tests/golden/values.json, 1e-9 relative) and the parts it was calibrated from, not
@@ -124,15 +127,27 @@ TEST(ConfigTest, BadInputNamesKeyValueAndExpectation) {
   EXPECT_THAT(ErrorOf("[simulation]\nsample_time = 0.0\n"),
               HasSubstr("'simulation.sample_time' = 0 is invalid: expected a finite number > 0"));
   EXPECT_THAT(ErrorOf("[scenario]\nperiod = -1.0\n"), HasSubstr("'scenario.period' = -1"));
-  EXPECT_THAT(ErrorOf("[controller]\nkp = -3\n"), HasSubstr("'controller.kp' = -3"));
-  EXPECT_THAT(ErrorOf("[controller]\nkd = nan\n"), HasSubstr("'controller.kd' = nan"));
-  EXPECT_THAT(ErrorOf("[scenario]\ninitial_q = [0.1]\n"),
-              HasSubstr("'scenario.initial_q' = [0.1] is invalid: expected an array of 2 numbers"));
+  EXPECT_THAT(ErrorOf("[controller.robust]\nkp = -3\n"),
+              HasSubstr("config key 'controller.robust.kp' = -3 is invalid: expected a finite number > 0"));
+  EXPECT_THAT(ErrorOf("[controller.robust]\nkd = nan\n"), HasSubstr("'controller.robust.kd' = nan"));
+  EXPECT_THAT(ErrorOf("[controller.arc]\nP = [1.0, 2.0]\n"),
+              HasSubstr("config key 'controller.arc.P' has 2 entries: expected h × h"));
+  EXPECT_THAT(ErrorOf("[scenario.swinging_link]\nfrequency = -1.0\n"),
+              HasSubstr("config key 'scenario.swinging_link.frequency' = -1 is invalid"));
+  EXPECT_THAT(ErrorOf("[scenario.uncertainty.random]\nbounds = [-0.1]\n"),
+              HasSubstr("config key 'scenario.uncertainty.random.bounds' = [-0.1] is invalid"));
+  // Keys of the configs before each component had its own table are named with their new place.
+  EXPECT_THAT(ErrorOf("[controller]\nkp = 30.0\n"),
+              HasSubstr("config key 'controller.kp' = 30.0 has moved: it is now 'controller.robust.kp'"));
+  EXPECT_THAT(ErrorOf("[scenario.uncertainty]\noffsets = [0.1, 0.0]\n"),
+              HasSubstr("it is now 'scenario.uncertainty.constant.offsets'"));
+  EXPECT_THAT(ErrorOf("[scenario]\ninitial_q = []\n"),
+              HasSubstr("'scenario.initial_q' = [] is invalid: expected one value per position"));
   EXPECT_THAT(ErrorOf("[scenario.uncertainty]\nkind = \"gaussian\"\n"),
               HasSubstr("one of \"paper\", \"none\""));
   EXPECT_THAT(ErrorOf("[noise]\nsigma_y = 0.1\n[simulation]\nmode = \"continuous\"\n"),
               HasSubstr("simulation.mode"));
-  EXPECT_THAT(ErrorOf("[tuner.ift]\nstep_p = 3\n"), HasSubstr("tuner.ift.step_p = 3 is invalid"));
+  EXPECT_THAT(ErrorOf("[tuner.ift]\nstep_p = 3\n"), HasSubstr("config key 'tuner.ift.step_p' = 3 is invalid"));
   EXPECT_THAT(ErrorOf("[cost]\nlambda = \"auto\"\n"), HasSubstr("\"calibrated\""));
   EXPECT_THAT(ErrorOf("title = 1\n"), HasSubstr("unknown config key 'title'"));
   EXPECT_THAT(ErrorOf("[simulation\n"), HasSubstr("TOML syntax error"));

@@ -33,6 +33,7 @@
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
+#include "lib/model/two_link_constraints.h"
 #include "experiments/studies/compare_controllers.h"
 #include "experiments/studies/verdict.h"
 #include "experiments/suite/truth.h"
@@ -326,7 +327,7 @@ TEST(GoldenTest, FirstIftStepFromRho0) {
   ASSERT_EQ(rho0, Vec(g.at("rho0")));
   const double lambda = setup.lambda.value, T = setup.simulation.sample_time;
   for (const std::string variant : {"corrected", "paper"}) {
-    IftTuner::Options o = setup.config.tuner.ift;
+    IftTuner::Options o = setup.config.tuner.options.Table<IftTuner::Options>("ift");
     o.gradient = variant == "corrected" ? IftGradientVariant::kCorrected : IftGradientVariant::kPaper;
     ASSERT_EQ(o.step_a, g.at("step_a").get<double>());
     Problem problem = setup.MakeProblem(100);
@@ -403,9 +404,9 @@ TEST(GoldenTest, SwingingLinkJ) {
     Pin(parts.Total(setup.lambda.value), p.at("J").get<double>(), "J " + at);
     Pin(parts.tracking, p.at("Sy").get<double>(), "Sy " + at);
     Pin(parts.effort, p.at("Sw").get<double>(), "Sw " + at);
-    const auto& sc = setup.config.scenario;
+    const auto& task = setup.config.scenario.constraint_options.Table<SwingingLinkConstraint::Options>("swinging_link");
     const IndependentResult ind =
-        IndependentLoop(SwingingTask(sc.swinging_link.amplitude, sc.swinging_link.frequency), 2,
+        IndependentLoop(SwingingTask(task.amplitude, task.frequency), 2,
                         setup.scenario.q0, rho, trace.num_samples, trace.sample_time, -1);
     CrossCheck(ind.Sy, p.at("Sy").get<double>(), kIndependentRel, "independent Sy " + at);
     CrossCheck(ind.Sw, p.at("Sw").get<double>(), kIndependentRel, "independent Sw " + at);
@@ -465,7 +466,7 @@ TEST(GoldenTest, DISABLED_PrintCurrentValues) {
             << t.tau(k, 0) << " tau2 " << t.tau(k, 1) << " y " << t.y(k, 0) << " dy "
             << t.ydot(k, 0) << " w " << t.w(k, 0) << "\n";
   for (const auto variant : {IftGradientVariant::kCorrected, IftGradientVariant::kPaper}) {
-    IftTuner::Options o = setup.config.tuner.ift;
+    IftTuner::Options o = setup.config.tuner.options.Table<IftTuner::Options>("ift");
     o.gradient = variant;
     Problem problem = setup.MakeProblem(100);
     TuneOptions to;

@@ -19,8 +19,16 @@
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/suite/problems.h"
 #include "experiments/suite/reference.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "tests/golden/golden.h"
+#include "tuners/bo/bo_tuner.h"
+#include "tuners/ceres/ceres_tuner.h"
+#include "tuners/ift/ift_tuner.h"
+#include "tuners/nlopt/nlopt_tuner.h"
+#include "tuners/pagmo/pagmo_tuner.h"
+#include "tuners/random_search/random_search_tuner.h"
+#include "tuners/spsa/spsa_tuner.h"
 
 namespace tunebench {
 namespace {
@@ -229,7 +237,7 @@ TEST(GradingTest, ARunThatBeatsTheReferenceIsReportedNotFolded) {
   std::getline(in, row);
   EXPECT_THAT(row, HasSubstr("paper,1,nlopt-ln_bobyqa,0,"));
   UseShippedReference();
-  EXPECT_EQ(ShippedReferenceVersion(), "v2");
+  EXPECT_EQ(ShippedReferenceVersion(), "v3");
   fs::remove_all(dir);
 }
 
@@ -284,8 +292,8 @@ class DivergeFirst final : public Tuner {
 };
 
 TEST(GradingTest, DivergingExperimentsGiveInfiniteGapsAndNoNaNAnywhere) {
-  TunerRegistry::Global().Register("test-diverge-first", "diverges first (tests only)",
-                                   [](const Config&) { return std::make_unique<DivergeFirst>(); });
+  Tuners().Add<NoOptions>("test-diverge-first", "diverges first (tests only)", "test-diverge-first",
+                            [](const NoOptions&) -> std::unique_ptr<Tuner> { return std::make_unique<DivergeFirst>(); });
   const fs::path dir = TempDir("diverge");
   Config config;
   config.compare.tuners = {"test-diverge-first", "random"};
@@ -328,13 +336,13 @@ TEST(GradingTest, EveryTunerTableReachesSuiteInstances) {
     std::function<void(Config&)> change;
   };
   const std::vector<Case> cases = {
-      {"ift", [](Config& c) { c.tuner.ift.step_a = 3.0; }},
-      {"nlopt-ln_bobyqa", [](Config& c) { c.tuner.nlopt.initial_step = 0.4; }},
-      {"ceres-lm", [](Config& c) { c.tuner.ceres.relative_step = 1e-3; }},
-      {"spsa", [](Config& c) { c.tuner.spsa.c = 0.3; }},
-      {"random", [](Config& c) { c.tuner.random.include_initial = !c.tuner.random.include_initial; }},
-      {"pagmo-cmaes", [](Config& c) { c.tuner.pagmo.sigma0 = 0.05; }},
-      {"bo", [](Config& c) { c.tuner.bo.initial_points = 3; }},
+      {"ift", [](Config& c) { c.tuner.options.Table<IftTuner::Options>("ift").step_a = 3.0; }},
+      {"nlopt-ln_bobyqa", [](Config& c) { c.tuner.options.Table<NloptTuner::Options>("nlopt").initial_step = 0.4; }},
+      {"ceres-lm", [](Config& c) { c.tuner.options.Table<CeresTuner::Options>("ceres").relative_step = 1e-3; }},
+      {"spsa", [](Config& c) { c.tuner.options.Table<SpsaTuner::Options>("spsa").c = 0.3; }},
+      {"random", [](Config& c) { c.tuner.options.Table<RandomSearchTuner::Options>("random").include_initial = !c.tuner.options.Table<RandomSearchTuner::Options>("random").include_initial; }},
+      {"pagmo-cmaes", [](Config& c) { c.tuner.options.Table<PagmoTuner::Options>("pagmo").sigma0 = 0.05; }},
+      {"bo", [](Config& c) { c.tuner.options.Table<BoTuner::Options>("bo").initial_points = 3; }},
   };
   for (const Case& k : cases) {
     Config base;

@@ -40,7 +40,8 @@
 #include "experiments/setup/setup.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/suite/truth.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/two_link_manipulator.h"
 #include "lib/sim/batch.h"
@@ -532,7 +533,7 @@ TEST(BatchTest, BatchingTunersGiveTheSameRunOnOneAndTwoThreads) {
       options.seed = 11;
       options.observers = {&log};
       options.callbacks = {&iterations};
-      auto tuner = TunerRegistry::Global().CreateFor(name, config, setup.gains.box);
+      auto tuner = MakeTunerFor(name, config, setup.gains.box);
       out.summary = tuner->Tune(problem, setup.gains.initial, options);
       out.experiments = log.records;
       out.iterations = iterations.seen;

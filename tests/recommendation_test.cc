@@ -9,7 +9,8 @@
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "tuners/ift/ift_tuner.h"
 
 namespace tunebench {
@@ -59,7 +60,7 @@ TuneSummary TuneWatched(const std::string& tuner, int budget, int max_iterations
   options.budget = budget;
   options.max_iterations = max_iterations;
   options.observers = {watcher};
-  return TunerRegistry::Global().Create(tuner, config)->Tune(problem, setup.gains.initial, options);
+  return MakeTuner(tuner, config)->Tune(problem, setup.gains.initial, options);
 }
 
 TEST(RecommendTest, IftRecommendsItsIterateAndTheSummaryCarriesIt) {
@@ -81,18 +82,18 @@ TEST(RecommendTest, NloptRecommendsItsIncumbent) {
 
 TEST(IftVariantsTest, AreRegisteredWithTheirSchedules) {
   const Config config;
-  const auto names = TunerRegistry::Global().names();
+  const auto names = Tuners().names();
   EXPECT_THAT(names, ::testing::IsSupersetOf({"ift", "ift-p1", "ift-lm"}));
-  const IftTuner::Options p1 = IftTuner::P1Variant(config.tuner.ift);
+  const IftTuner::Options p1 = IftTuner::P1Variant(config.tuner.options.Table<IftTuner::Options>("ift"));
   EXPECT_EQ(p1.step_p, 1);
   EXPECT_EQ(p1.step_a, 10.0);
   EXPECT_EQ(p1.damping, IftTuner::Damping::kNone);
-  const IftTuner::Options lm = IftTuner::LmVariant(config.tuner.ift);
+  const IftTuner::Options lm = IftTuner::LmVariant(config.tuner.options.Table<IftTuner::Options>("ift"));
   EXPECT_EQ(lm.damping, IftTuner::Damping::kLevenbergMarquardt);
   EXPECT_EQ(lm.step_p, 0);
   EXPECT_EQ(lm.step_a, 1.0);
-  EXPECT_EQ(TunerRegistry::Global().Create("ift-p1", config)->name(), "ift-p1");
-  EXPECT_EQ(TunerRegistry::Global().Create("ift-lm", config)->name(), "ift-lm");
+  EXPECT_EQ(MakeTuner("ift-p1", config)->name(), "ift-p1");
+  EXPECT_EQ(MakeTuner("ift-lm", config)->name(), "ift-lm");
 }
 
 // On the paper's problem the damped variant never accepts a worse point, so its recommendations'
@@ -106,7 +107,7 @@ TEST(IftVariantsTest, LevenbergMarquardtAcceptsOnlyDecreasesAndBeatsThePapersSch
     TuneOptions options;
     options.max_iterations = 8;
     options.observers = {watcher};
-    return TunerRegistry::Global().Create(name, config)->Tune(problem, setup.gains.initial, options);
+    return MakeTuner(name, config)->Tune(problem, setup.gains.initial, options);
   };
   Watcher lm_watch, paper_watch;
   const TuneSummary lm = run("ift-lm", &lm_watch);
@@ -124,9 +125,9 @@ TEST(IftVariantsTest, LevenbergMarquardtAcceptsOnlyDecreasesAndBeatsThePapersSch
 // after max_backtracks retries, recommending ρ0 (never a worse point).
 TEST(IftVariantsTest, LevenbergMarquardtBacktracksAndStops) {
   Config config;
-  config.tuner.ift.max_backtracks = 3;
+  config.tuner.options.Table<IftTuner::Options>("ift").max_backtracks = 3;
   const StudySetup setup = BuildSetup(config);
-  IftTuner::Options o = IftTuner::LmVariant(config.tuner.ift);
+  IftTuner::Options o = IftTuner::LmVariant(config.tuner.options.Table<IftTuner::Options>("ift"));
   o.step_a = 1e6;
   o.lm_mu = 1e-12;
   IftTuner tuner(o, "ift-lm");
@@ -147,7 +148,7 @@ TEST(NoiseAwareTest, CeresRaisesItsStepAndNamesItUnderNoise) {
   Problem problem = setup.MakeProblem(6);
   TuneOptions options;
   options.budget = 6;
-  const TuneSummary s = TunerRegistry::Global().Create("ceres-lm", config)->Tune(problem, setup.gains.initial, options);
+  const TuneSummary s = MakeTuner("ceres-lm", config)->Tune(problem, setup.gains.initial, options);
   EXPECT_THAT(s.message, ::testing::HasSubstr("difference step"));
   EXPECT_THAT(s.message, ::testing::HasSubstr("output noise σ = 0.001"));
   // RMS(y) at ρ0 is ≈ 0.084 rad: h = 1.7 √(0.001/0.084) ≈ 0.19.

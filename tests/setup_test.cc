@@ -18,9 +18,15 @@
 #include "experiments/studies/reproduce.h"
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
-#include "experiments/tuner_registry.h"
 #include "lib/control/arc_controller.h"
+#include "lib/control/robust_controller.h"
 #include "tests/golden/golden.h"
+#include "tuners/ceres/ceres_tuner.h"
+#include "tuners/ift/ift_tuner.h"
+#include "tuners/nlopt/nlopt_tuner.h"
+#include "tuners/random_search/random_search_tuner.h"
+#include "tuners/registry.h"
+#include "tuners/spsa/spsa_tuner.h"
 
 namespace tunebench {
 namespace {
@@ -125,7 +131,7 @@ TEST(SetupTest, PerConstraintGainsEqualSharedOnesWhenEqual) {
   shared.scenario.constraint = "swinging_link";
   shared.scenario.initial_q = {0.05, -0.1};
   Config per = shared;
-  per.controller.robust.layout = "per_constraint";
+  per.controller.options.Table<RobustController::Options>("robust").layout = RobustController::Layout::kPerConstraint;
   const StudySetup a = BuildSetup(shared), b = BuildSetup(per);
   EXPECT_THAT(b.gains.names, ElementsAre("kp_1", "kd_1", "kp_2", "kd_2"));
   EXPECT_EQ(b.gains.initial, Vec({40.0, 0.1, 40.0, 0.1}));
@@ -137,7 +143,7 @@ TEST(SetupTest, PerConstraintGainsEqualSharedOnesWhenEqual) {
 TEST(SetupTest, ASubsetOfGainsIsTunedAndTheRestHeld) {
   Config config;
   config.controller.kind = "arc";
-  config.controller.arc.k2 = 0.2;
+  config.controller.options.Table<ArcController::Options>("arc").k2 = 0.2;
   config.tuner.gains.names = {"epsilon", "kappa"};
   const StudySetup s = BuildSetup(config);
   EXPECT_THAT(s.gains.names, ElementsAre("kappa", "epsilon"));
@@ -170,7 +176,12 @@ TEST(SetupTest, BadGainSpacesNameTheKeyTheValueAndTheExpectation) {
   c.tuner.gains.lower = {-1.0, 0.01};
   EXPECT_THAT(SetupError(c), HasSubstr("linear"));
   c.tuner.gains.scale = {"linear", "log"};
-  c.tuner.gains.start_lower = {0.0, 0.05};  // a linear gain's start box may start at 0
+  c.tuner.gains.start_lower = {0.0, 0.05};
+  // A linear box that reaches kp <= 0 would fail every experiment: refused before any runs.
+  EXPECT_THAT(SetupError(c), HasSubstr("'tuner.gains.lower' = [-1, 0.01] is invalid: expected a gain "
+                                       "box of gains controller 'robust' accepts: gain kp = -1"));
+  c.tuner.gains.lower = {1e-3, 0.01};
+  c.tuner.gains.start_lower = {1e-3, 0.05};
   EXPECT_EQ(SetupError(c), "");
   c = Config{};
   c.tuner.gains.start_upper = {2000.0, 0.2};
@@ -192,12 +203,12 @@ TEST(SetupTest, IftRefusesGainSpacesItsFiltersDoNotFit) {
   config.controller.kind = "arc";
   const StudySetup s = BuildSetup(config);
   try {
-    TunerRegistry::Global().CreateFor("ift", config, s.gains.box);
+    MakeTunerFor("ift", config, s.gains.box);
     FAIL() << "ift accepted ARC's gains";
   } catch (const ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("[kappa, k1, k2, epsilon]"));
   }
-  EXPECT_NO_THROW(TunerRegistry::Global().CreateFor("nlopt-ln_bobyqa", config, s.gains.box));
+  EXPECT_NO_THROW(MakeTunerFor("nlopt-ln_bobyqa", config, s.gains.box));
 }
 
 // tunebench tune --controller arc: a tuning run of ARC's gains, with the gains named in files.
@@ -276,22 +287,21 @@ TEST(TunerOptionsTest, TheRegistryHandsEachTunerItsConfiguredOptions) {
       "[tuner.ceres]\nrelative_step = 1e-6\n[tuner.spsa]\nfirst_step = 0.25\n"
       "[tuner.random]\ninclude_initial = false\n",
       "test.toml");
-  const auto& r = TunerRegistry::Global();
-  const auto ift = r.Create("ift", config);
+  const auto ift = MakeTuner("ift", config);
   EXPECT_EQ(dynamic_cast<const IftTuner&>(*ift).options().step_a, 0.7);
   EXPECT_EQ(dynamic_cast<const IftTuner&>(*ift).options().third_experiment, IftTuner::ThirdExperiment::kAlways);
-  EXPECT_EQ(dynamic_cast<const NloptTuner&>(*r.Create("nlopt-ln_sbplx", config)).options().initial_step, 0.3);
-  EXPECT_EQ(dynamic_cast<const NloptTuner&>(*r.Create("nlopt-ln_sbplx", config)).options().algorithm, "LN_SBPLX");
-  EXPECT_EQ(dynamic_cast<const CeresTuner&>(*r.Create("ceres-dogleg", config)).options().relative_step, 1e-6);
-  EXPECT_EQ(dynamic_cast<const SpsaTuner&>(*r.Create("spsa", config)).options().first_step, 0.25);
-  EXPECT_FALSE(dynamic_cast<const RandomSearchTuner&>(*r.Create("random", config)).options().include_initial);
+  EXPECT_EQ(dynamic_cast<const NloptTuner&>(*MakeTuner("nlopt-ln_sbplx", config)).options().initial_step, 0.3);
+  EXPECT_EQ(dynamic_cast<const NloptTuner&>(*MakeTuner("nlopt-ln_sbplx", config)).options().algorithm, "LN_SBPLX");
+  EXPECT_EQ(dynamic_cast<const CeresTuner&>(*MakeTuner("ceres-dogleg", config)).options().relative_step, 1e-6);
+  EXPECT_EQ(dynamic_cast<const SpsaTuner&>(*MakeTuner("spsa", config)).options().first_step, 0.25);
+  EXPECT_FALSE(dynamic_cast<const RandomSearchTuner&>(*MakeTuner("random", config)).options().include_initial);
 }
 
 TEST(TunerOptionsTest, EveryTunersOptionsAreValidatedWhenTheConfigIsRead) {
-  EXPECT_THAT(ParseError("[tuner.spsa]\nalpha = 2.0\n"), HasSubstr("tuner.spsa.alpha = 2"));
-  EXPECT_THAT(ParseError("[tuner.nlopt]\ninitial_step = 0.0\n"), HasSubstr("tuner.nlopt.initial_step = 0"));
-  EXPECT_THAT(ParseError("[tuner.ceres]\nrelative_step = 0.9\n"), HasSubstr("tuner.ceres.relative_step = 0.9"));
-  EXPECT_THAT(ParseError("[tuner.ift]\ninjection_scale = 0.0\n"), HasSubstr("tuner.ift.injection_scale = 0"));
+  EXPECT_THAT(ParseError("[tuner.spsa]\nalpha = 2.0\n"), HasSubstr("'tuner.spsa.alpha' = 2"));
+  EXPECT_THAT(ParseError("[tuner.nlopt]\ninitial_step = 0.0\n"), HasSubstr("'tuner.nlopt.initial_step' = 0"));
+  EXPECT_THAT(ParseError("[tuner.ceres]\nrelative_step = 0.9\n"), HasSubstr("'tuner.ceres.relative_step' = 0.9"));
+  EXPECT_THAT(ParseError("[tuner.ift]\ninjection_scale = 0.0\n"), HasSubstr("'tuner.ift.injection_scale' = 0"));
   EXPECT_THAT(ParseError("[tuner.ift]\ngradient = \"exact\"\n"),
               HasSubstr("'tuner.ift.gradient' = \"exact\" is invalid: expected one of \"corrected\", \"paper\""));
 }
@@ -305,7 +315,16 @@ TEST(RunIdTest, DocumentationAndKeyOrderDoNotChangeIt) {
   const std::string canonical = CanonicalValues(Config{});
   EXPECT_EQ(canonical.find('#'), std::string::npos);  // no documentation in what is hashed
   EXPECT_EQ(canonical.find("first step in log units"), std::string::npos);
-  EXPECT_THAT(canonical, HasSubstr("tuner.spsa.first_step = 0.5\n"));
+  EXPECT_THAT(canonical, HasSubstr("tuner.ift.step_p = 2\n"));
+  // Only the chosen kinds' tables: another tuner's or controller's options change no run id.
+  EXPECT_EQ(canonical.find("tuner.spsa."), std::string::npos);
+  EXPECT_EQ(canonical.find("controller.arc."), std::string::npos);
+  EXPECT_EQ(canonical.find("scenario.swinging_link."), std::string::npos);
+  Config other;
+  other.tuner.options.Table<SpsaTuner::Options>("spsa").first_step = 0.25;
+  EXPECT_EQ(RunId(other), RunId(Config{}));
+  other.tuner.kind = "spsa";
+  EXPECT_THAT(CanonicalValues(other), HasSubstr("tuner.spsa.first_step = 0.25\n"));
 }
 
 // Perturbs the k-th field VisitConfig reaches, whatever its type.
@@ -337,12 +356,12 @@ TEST(RunIdTest, EveryValueChangesIt) {
   for (int k = 0;; ++k) {
     Config c;
     PerturbOne p{k};
-    VisitConfig(p, c);
+    VisitConfig(p, c, /*active_only=*/true);  // what the id hashes: the core and the chosen tables
     if (!p.done) break;
     ++fields;
     EXPECT_TRUE(ids.insert(RunId(c)).second) << "changing field " << k << " did not give a new id";
   }
-  EXPECT_GT(fields, 80);
+  EXPECT_GT(fields, 50);
 }
 
 // ------------------------------------------------------------------------- tidy outputs

@@ -6,6 +6,7 @@ add_library(tunebench_tuners
   problem.cc
   batch.cc
   tuner.cc
+  registry.cc
   ift/ift_gradient.cc
   ift/ift_tuner.cc
   nlopt/nlopt_tuner.cc

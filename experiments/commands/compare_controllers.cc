@@ -13,7 +13,10 @@
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_controllers.h"
 #include "experiments/setup/setup.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
+#include "tuners/ift/ift_tuner.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
@@ -46,24 +49,23 @@ TunedGains ChooseTunedGains(const CompareFlags& flags, const Config& config, con
   Problem problem = setup.MakeProblem(config.tuner.budget);
   TuneOptions options;
   options.max_iterations = 8;
-  const TuneSummary s = TunerRegistry::Global()
-                            .CreateFor("ift", config, setup.gains.box)
+  const TuneSummary s = MakeTunerFor("ift", config, setup.gains.box)
                             ->Tune(problem, setup.gains.initial, options);
   if (s.trace.size() < 9) throw std::runtime_error("the IFT run stopped early: " + s.message);
   tuned.rho = s.trace[8].rho;
   tuned.how = fmt::format("iteration 8 of IFT from ρ0 (λ = {:.6g}, a = {:.6g}, p = {})",
-                          setup.lambda.value, config.tuner.ift.step_a, config.tuner.ift.step_p);
+                          setup.lambda.value, config.tuner.options.Table<IftTuner::Options>("ift").step_a, config.tuner.options.Table<IftTuner::Options>("ift").step_p);
   return tuned;
 }
 
 int RunComparison(const CompareFlags& flags) {
   Config config = flags.config_path.empty() ? Config{} : LoadConfig(flags.config_path);
-  if (config.controller.kind != "robust" || config.controller.robust.layout != "shared") {
+  if (config.controller.kind != "robust" || config.controller.options.Table<RobustController::Options>("robust").layout != RobustController::Layout::kShared) {
     throw ConfigError(fmt::format(
         "compare-controllers compares the robust controller's [kp, kd] with ARC and the nominal "
         "controller: controller.kind = \"robust\" with controller.robust.layout = \"shared\" "
         "expected, got \"{}\" / \"{}\"",
-        config.controller.kind, config.controller.robust.layout));
+        config.controller.kind, ToString(config.controller.options.Table<RobustController::Options>("robust").layout)));
   }
   CheckOutputDir(flags.out, {"COMPARISON.md", "config.toml", "manifest.json", "controllers.csv"});
   const StudySetup setup = BuildSetup(config);

@@ -12,6 +12,7 @@
 #include "experiments/studies/landscape.h"
 #include "tuners/ift/ift_gradient.h"
 #include "tuners/ift/ift_tuner.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 
@@ -35,20 +36,20 @@ void RegisterGradientCommand(CLI::App& app, int* exit_code) {
     Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
     if (*kp || *kd) {
       if (config.tuner.initial_gains.empty()) {
-        config.tuner.initial_gains = {config.controller.kp, config.controller.kd};
+        config.tuner.initial_gains = {config.controller.options.Table<RobustController::Options>("robust").kp, config.controller.options.Table<RobustController::Options>("robust").kd};
       }
       if (config.tuner.initial_gains.size() == 2) {
         if (*kp) config.tuner.initial_gains[0] = **kp;
         if (*kd) config.tuner.initial_gains[1] = **kd;
       }
     }
-    if (*scale) config.tuner.ift.injection_scale = **scale;
+    if (*scale) config.tuner.options.Table<IftTuner::Options>("ift").injection_scale = **scale;
     Validate(config);
     const StudySetup setup = BuildSetup(config);
     std::string why;
-    if (!IftTuner(config.tuner.ift).Accepts(setup.gains.box, &why)) throw ConfigError(why);
+    if (!IftTuner(config.tuner.options.Table<IftTuner::Options>("ift")).Accepts(setup.gains.box, &why)) throw ConfigError(why);
     const GainVector& rho = setup.gains.initial;
-    const double s = config.tuner.ift.injection_scale;
+    const double s = config.tuner.options.Table<IftTuner::Options>("ift").injection_scale;
     ExperimentInput in;
     in.gains = rho;
     Trace e1, e2;

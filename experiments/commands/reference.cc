@@ -52,12 +52,68 @@ void CheckVersion(const std::string& version) {
   }
 }
 
+// An earlier entry of the same instance under another key is kept (with this build's key) only
+// when the instance is provably unchanged: J at ρ0, the design's median and J at ρ* and at every
+// method's point come out bit for bit (the key's text form changed, not the instance).
+bool SameInstanceUnderNewKey(const StudySetup& setup, const InstanceReference& old, std::string* why) {
+  const auto same = [&](const char* what, double now, double then) {
+    if (now == then) return true;
+    *why = fmt::format("{}: {} now, {} in the kept file", what, now, then);
+    return false;
+  };
+  if (!same("J(ρ0)", setup.CleanJ(setup.gains.initial), old.J_rho0) ||
+      !same("J_design", ReferenceLevel(setup, 1), old.J_design) ||
+      !same("J(ρ*)", setup.CleanJ(old.rho_star), old.J_star)) {
+    return false;
+  }
+  for (const ReferenceMethod& m : old.methods) {
+    if (!same(m.name.c_str(), setup.CleanJ(m.rho), m.J)) return false;
+  }
+  return true;
+}
+
+struct BuildJob {
+  std::string problem;
+  int instance;
+};
+
+// One instance of `reference build`: kept from the earlier file (by key, or re-keyed when
+// `rekey` and the instance is unchanged), else a new campaign.
+InstanceReference BuildOrKeep(const BuildJob& job, const std::vector<InstanceReference>& kept,
+                              bool rekey, const ReferenceCampaignOptions& campaign, std::string* note) {
+  const StudySetup setup = InstanceSetup(job.problem, job.instance);
+  const std::string key = InstanceKey(setup.config);
+  for (const InstanceReference& r : kept) {  // the key is the instance: a renamed problem keeps it
+    if (r.instance == job.instance && r.key == key) {
+      InstanceReference entry = r;
+      entry.problem = job.problem;
+      return entry;
+    }
+  }
+  for (const InstanceReference& r : kept) {
+    std::string why;
+    if (!rekey || r.problem != job.problem || r.instance != job.instance) continue;
+    if (SameInstanceUnderNewKey(setup, r, &why)) {
+      InstanceReference entry = r;
+      entry.key = key;
+      *note = fmt::format(" (kept, re-keyed {} → {}: every stored J reproduced bit for bit)", r.key, key);
+      return entry;
+    }
+    *note = fmt::format(" (the kept entry under key {} is not this instance: {})", r.key, why);
+  }
+  InstanceReference entry = ComputeReference(setup, campaign, 1);
+  entry.problem = job.problem;
+  entry.instance = job.instance;
+  return entry;
+}
+
 void RegisterBuild(CLI::App& parent, int* exit_code) {
   auto problems = std::make_shared<std::vector<std::string>>();
   auto instances = std::make_shared<std::string>("1-15");
   auto version = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto keep = std::make_shared<std::string>();
+  auto rekey = std::make_shared<bool>(false);
   auto threads = std::make_shared<int>(0);
   auto campaign = std::make_shared<ReferenceCampaignOptions>();
   CLI::App* cmd = parent.add_subcommand(
@@ -70,6 +126,9 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
   cmd->add_option("--out", *out, "the reference file to write")->required();
   cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance (number and "
                                    "key) still matches are kept, not recomputed");
+  cmd->add_flag("--rekey", *rekey, "with --keep: also keep an entry of the same problem and instance "
+                                   "under another key when every J it stores reproduces bit for bit "
+                                   "(the key's form changed, the instance did not); it gets the new key");
   cmd->add_option("--threads", *threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
   cmd->add_option("--direct-budget-per-gain", campaign->direct_budget_per_gain, "DIRECT-L's experiments per gain")
       ->check(CLI::Range(1, 100000))->capture_default_str();
@@ -94,11 +153,7 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
       std::string old_version;
       kept = ReadFile(*keep, &old_version);
     }
-    struct Job {
-      std::string problem;
-      int instance;
-    };
-    std::vector<Job> jobs;
+    std::vector<BuildJob> jobs;
     for (const std::string& name : names) {
       InstanceSetup(name, list.front());  // names checked before any work
       for (int i : list) jobs.push_back({name, i});
@@ -111,25 +166,14 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
     std::vector<std::string> failed(jobs.size());
     tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
      try {
-      const StudySetup setup = InstanceSetup(jobs[k].problem, jobs[k].instance);
-      const std::string key = InstanceKey(setup.config);
-      for (const InstanceReference& r : kept) {  // the key is the instance: a renamed problem keeps it
-        if (r.instance == jobs[k].instance && r.key == key) {
-          entries[k] = r;
-          entries[k].problem = jobs[k].problem;
-        }
-      }
-      if (entries[k].key != key) {
-        entries[k] = ComputeReference(setup, *campaign, 1);
-        entries[k].problem = jobs[k].problem;
-        entries[k].instance = jobs[k].instance;
-      }
+      std::string note;
+      entries[k] = BuildOrKeep(jobs[k], kept, *rekey, *campaign, &note);
       const std::lock_guard<std::mutex> lock(print);
       std::cout << fmt::format("[{}/{}] {} instance {}: J_ref = {:.6g}, J* = {:.10g} ± {:.2g} "
-                               "(confirmed by {} of {} methods, {} experiments)\n",
+                               "(confirmed by {} of {} methods, {} experiments){}\n",
                                ++done, jobs.size(), jobs[k].problem, jobs[k].instance, entries[k].J_ref,
                                entries[k].J_star, entries[k].precision, entries[k].confirmed_by,
-                               entries[k].methods.size(), entries[k].experiments)
+                               entries[k].methods.size(), entries[k].experiments, note)
                 << std::flush;
      } catch (const std::exception& e) {  // every instance is tried; the file is written only if all succeed
       failed[k] = fmt::format("{} instance {}: {}", jobs[k].problem, jobs[k].instance, e.what());

@@ -14,6 +14,7 @@
 #include "experiments/io/trace_csv.h"
 #include "experiments/setup/setup.h"
 #include "lib/sim/cost.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
@@ -57,8 +58,8 @@ Config ApplyFlags(const SimulateFlags& flags) {
         "with --gains (see --print-gains)",
         config.controller.kind));
   }
-  if (flags.kp) config.controller.kp = *flags.kp;
-  if (flags.kd) config.controller.kd = *flags.kd;
+  if (flags.kp) config.controller.options.Table<RobustController::Options>("robust").kp = *flags.kp;
+  if (flags.kd) config.controller.options.Table<RobustController::Options>("robust").kd = *flags.kd;
   if (!flags.gains.empty()) config.controller.gains = flags.gains;
   if (!flags.lambda.empty()) config.cost.lambda = ParseLambdaFlag(flags.lambda);
   Validate(config);

@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "experiments/io/atomic_file.h"
+#include "lib/core/types.h"
 #include "lib/sim/experiment.h"
 
 namespace tunebench {
@@ -50,6 +51,24 @@ std::string TypeName(const toml::node& node) {
                        const std::string& expected) {
   throw ConfigError(
       fmt::format("config key '{}' = {} is invalid: expected {}", key, value, expected));
+}
+
+// Keys of the configs before components declared their own tables (one table per kind).
+std::string MovedKey(const std::string& key) {
+  static const std::pair<const char*, const char*> kMoved[] = {
+      {"controller.kp", "controller.robust.kp"},
+      {"controller.kd", "controller.robust.kd"},
+      {"scenario.uncertainty.sin_amplitude", "scenario.uncertainty.sinusoid.sin_amplitude"},
+      {"scenario.uncertainty.cos_amplitude", "scenario.uncertainty.sinusoid.cos_amplitude"},
+      {"scenario.uncertainty.frequency", "scenario.uncertainty.sinusoid.frequency"},
+      {"scenario.uncertainty.offsets", "scenario.uncertainty.constant.offsets"},
+      {"scenario.uncertainty.bounds", "scenario.uncertainty.random.bounds"},
+      {"scenario.uncertainty.seed", "scenario.uncertainty.random.seed"},
+  };
+  for (const auto& [old_key, new_key] : kMoved) {
+    if (key == old_key) return new_key;
+  }
+  return "";
 }
 
 // Reads each visited key from a parsed TOML table, then rejects every key it did not visit.
@@ -180,6 +199,12 @@ class TomlReader {
       if (node.is_table() && sections_.count(path)) {
         Walk(*node.as_table(), path);
       } else if (!known_.count(path)) {
+        if (const std::string moved = MovedKey(path); !moved.empty()) {
+          throw ConfigError(fmt::format(
+              "{}: config key '{}' = {} has moved: it is now '{}' (each component's options live "
+              "in its own table; docs/configuration.md)",
+              source_, path, NodeRepr(node), moved));
+        }
         std::vector<std::string> siblings;
         for (const std::string& key : known_) {
           if (key.rfind(prefix.empty() ? "" : prefix + ".", 0) == 0 &&
@@ -389,42 +414,60 @@ std::string ToToml(const Config& config) {
 std::string CanonicalValues(const Config& config) {
   TomlWriter writer(/*canonical=*/true);
   ConstAdapter<TomlWriter> adapter{writer};
-  VisitConfig(adapter, const_cast<Config&>(config));  // the adapter only reads
+  VisitConfig(adapter, const_cast<Config&>(config), /*active_only=*/true);  // the adapter only reads
   return writer.str();
+}
+
+std::string QualifiedError(const std::string& section, const std::string& message) {
+  std::string m = message;
+  for (const std::string& prefix : {section + ".", section.substr(section.rfind('.') + 1) + "."}) {
+    if (m.rfind(prefix, 0) == 0) {
+      m = m.substr(prefix.size());
+      break;
+    }
+  }
+  const std::size_t end = m.find_first_not_of(
+      "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_");
+  if (end != std::string::npos && end > 0 && m[end] == ' ') {
+    return fmt::format("config key '{}.{}'{}", section, m.substr(0, end), m.substr(end));
+  }
+  return fmt::format("config table [{}]: {}", section, m);
 }
 
 namespace {
 
+// A family's kind is registered and every one of its tables is valid by its own declaration.
+template <class R>
+void ValidateFamily(const std::string& kind_key, const std::string& kind, const std::string& section,
+                    const Tables<R>& tables) {
+  if (tables.registry().Find(kind) == nullptr) {
+    std::vector<std::string> names = tables.registry().names();
+    RequireOneOf(kind_key, kind, names);
+  }
+  for (const auto* entry : tables.registry().tables()) {
+    std::string error;
+    if (!tables.Get(entry->table).IsValid(&error)) {
+      throw ConfigError(QualifiedError(section + "." + entry->table, error));
+    }
+  }
+}
+
 void ValidateScenario(const Config& c) {
   const auto& s = c.scenario;
-  RequireOneOf("scenario.system", s.system, {"two_link"});
-  RequireOneOf("scenario.constraint", s.constraint, {"link2_horizontal", "swinging_link"});
-  const std::size_t n = 2;
-  RequireFiniteVector("scenario.initial_q", s.initial_q, n);
-  RequireFiniteVector("scenario.initial_qdot", s.initial_qdot, n);
+  ValidateFamily("scenario.system", s.system, "scenario", s.system_options);
+  ValidateFamily("scenario.constraint", s.constraint, "scenario", s.constraint_options);
+  ValidateFamily("scenario.uncertainty.kind", s.uncertainty.kind, "scenario.uncertainty",
+                 s.uncertainty.options);
+  // The sizes against the system are checked when it is built (CheckSetup).
+  for (const auto& [key, v] : {std::pair{"scenario.initial_q", &s.initial_q},
+                               std::pair{"scenario.initial_qdot", &s.initial_qdot}}) {
+    if (v->empty() || v->size() > static_cast<std::size_t>(kMaxPositions)) {
+      Fail(key, fmt::format("[{}]", fmt::join(*v, ", ")),
+           fmt::format("one value per position of the system (1 to {})", kMaxPositions));
+    }
+    RequireFiniteVector(key, *v, v->size());
+  }
   RequirePositive("scenario.period", s.period);
-  RequirePositive("scenario.two_link.l1", s.two_link.l1);
-  RequirePositive("scenario.two_link.l2", s.two_link.l2);
-  RequirePositive("scenario.two_link.g", s.two_link.g);
-  RequirePositive("scenario.two_link.m1", s.two_link.m1);
-  RequirePositive("scenario.two_link.m2", s.two_link.m2);
-  if (!std::isfinite(s.swinging_link.amplitude)) {
-    Fail("scenario.swinging_link.amplitude", Repr(s.swinging_link.amplitude), "a finite number");
-  }
-  RequirePositive("scenario.swinging_link.frequency", s.swinging_link.frequency);
-  const auto& u = s.uncertainty;
-  RequireOneOf("scenario.uncertainty.kind", u.kind, {"paper", "none", "sinusoid", "constant", "random"});
-  if (u.kind == "sinusoid") {
-    RequireFiniteVector("scenario.uncertainty.sin_amplitude", u.sin_amplitude, n);
-    RequireFiniteVector("scenario.uncertainty.cos_amplitude", u.cos_amplitude, n);
-    RequireFiniteVector("scenario.uncertainty.frequency", u.frequency, n);
-  } else if (u.kind == "constant") {
-    RequireFiniteVector("scenario.uncertainty.offsets", u.offsets, n);
-  } else if (u.kind == "random") {
-    RequireFiniteVector("scenario.uncertainty.bounds", u.bounds, n);
-    for (double b : u.bounds) RequireNonNegative("scenario.uncertainty.bounds", b);
-  }
-
 }
 
 void ValidateSimulation(const Config& c) {
@@ -457,25 +500,8 @@ void ValidateSimulation(const Config& c) {
 }
 
 void ValidateController(const Config& c) {
-  RequireOneOf("controller.kind", c.controller.kind, {"robust", "nominal", "arc"});
+  ValidateFamily("controller.kind", c.controller.kind, "controller", c.controller.options);
   for (double g : c.controller.gains) RequirePositive("controller.gains", g);
-  RequireOneOf("controller.robust.layout", c.controller.robust.layout, {"shared", "per_constraint"});
-  RequirePositive("controller.kp", c.controller.kp);
-  RequirePositive("controller.kd", c.controller.kd);
-  const auto& arc = c.controller.arc;
-  RequirePositive("controller.arc.kappa", arc.kappa);
-  RequirePositive("controller.arc.k1", arc.k1);
-  RequirePositive("controller.arc.k2", arc.k2);
-  RequirePositive("controller.arc.alpha0", arc.alpha0);
-  RequirePositive("controller.arc.epsilon", arc.epsilon);
-  if (!(std::isfinite(arc.box_factor) && arc.box_factor > 1)) {
-    Fail("controller.arc.box_factor", Repr(arc.box_factor), "a finite number > 1");
-  }
-  {
-    const std::size_t h = c.scenario.constraint == "swinging_link" ? 2 : 1;
-    if (!arc.P.empty()) RequireFiniteVector("controller.arc.P", arc.P, h * h);
-  }
-
 }
 
 void ValidateTuner(const Config& c) {
@@ -503,18 +529,13 @@ void ValidateTuner(const Config& c) {
   for (const std::string& scale : t.gains.scale) {
     RequireOneOf("tuner.gains.scale", scale, {"log", "linear"});
   }
-  // Every tuner's options, with the messages of their own IsValid (which name the key).
-  std::string error;
-  NloptTuner::Options nlopt = t.nlopt;
-  nlopt.algorithm = NloptTuner::Options{}.algorithm;  // the algorithm comes from tuner.kind
-  CeresTuner::Options ceres = t.ceres;
-  ceres.method = CeresTuner::Options{}.method;        // the method comes from tuner.kind
-  PagmoTuner::Options pagmo = t.pagmo;
-  if (const auto a = PagmoTuner::AlgorithmFromName(t.kind)) pagmo.algorithm = *a;
-  if (!t.ift.IsValid(&error) || !nlopt.IsValid(&error) || !ceres.IsValid(&error) ||
-      !t.spsa.IsValid(&error) || !t.random.IsValid(&error) || !pagmo.IsValid(&error) ||
-      !t.bo.IsValid(&error)) {
-    throw ConfigError(error);
+  // Every tuner's table by its own IsValid; the chosen tuner is made once, which also checks
+  // what its registry name fixes (pagmo's population minimum depends on the algorithm).
+  ValidateFamily("tuner.kind", t.kind, "tuner", t.options);
+  try {
+    Tuners().Get(t.kind).make(t.options.Get(t.options.TableOf(t.kind)));
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(QualifiedError("tuner." + t.options.TableOf(t.kind), e.what()));
   }
 }
 

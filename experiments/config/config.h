@@ -1,8 +1,13 @@
 // The configuration of an experiment, as read from and written to TOML.
 //
-// Plain data with in-class defaults equal to the paper's scenario (docs/model.md), and one visitor
-// (VisitConfig) that lists every key once: the reader, the writer and the documentation of the
-// default file (`tunebench simulate --print-config`) all walk it, so they cannot disagree.
+// A fixed core (the experiment's period and initial state, the simulation, the noise, the cost,
+// the tuner's budget and gain space, compare's protocol) with in-class defaults equal to the
+// paper's scenario (docs/model.md), and one `kind` per component family — system, constraint,
+// uncertainty, controller, tuner — with one options table per registered kind. The tables come
+// from the components' own declarations (lib/components/components.h, tuners/registry.h):
+// nothing here names a component or repeats a default. One visitor (VisitConfig) lists every
+// key once: the reader, the writer, the documentation of the default file (`tunebench simulate
+// --print-config`), validation messages and run ids all walk it, so they cannot disagree.
 #pragma once
 
 #include <cstddef>
@@ -15,13 +20,10 @@
 #include <utility>
 #include <vector>
 
-#include "tuners/bo/bo_tuner.h"
-#include "tuners/ceres/ceres_tuner.h"
-#include "tuners/ift/ift_tuner.h"
-#include "tuners/nlopt/nlopt_tuner.h"
-#include "tuners/pagmo/pagmo_tuner.h"
-#include "tuners/random_search/random_search_tuner.h"
-#include "tuners/spsa/spsa_tuner.h"
+#include "lib/components/components.h"
+#include "lib/core/options.h"
+#include "tuners/registry.h"
+#include "tuners/tuner.h"
 
 namespace tunebench {
 
@@ -58,9 +60,55 @@ struct LambdaSetting {
   double value = 0.0;  // used when !calibrated
 };
 
+// The first registered entry of `table` (its defaults); std::logic_error when none declares it.
+template <class R>
+const AnyOptions& TableDefaults(const R& registry, const std::string& table) {
+  for (const auto& e : registry.entries()) {
+    if (e.table == table) return e.defaults;
+  }
+  throw std::logic_error(registry.family() + " table '" + table + "' is not registered");
+}
+
+// The options tables of one component family in a config: every registered table, filled from
+// the registry's defaults on first access (so a component registered after a Config was made —
+// a test's toy controller — still has its table).
+template <class R>
+class Tables {
+ public:
+  explicit Tables(R& (*registry)()) : registry_(registry) {}
+
+  const R& registry() const { return registry_(); }
+  // A table typed by its declared options: config.controller.options.Table<ArcController::Options>("arc").
+  template <class O>
+  O& Table(const std::string& table) {
+    return Ensure(table).template As<O>();
+  }
+  template <class O>
+  const O& Table(const std::string& table) const {
+    return Get(table).template As<O>();
+  }
+  // The table kind `kind` reads ("" when the kind is not registered: Validate says so).
+  std::string TableOf(const std::string& kind) const {
+    const auto* e = registry().Find(kind);
+    return e == nullptr ? std::string() : e->table;
+  }
+  AnyOptions& Ensure(const std::string& table) {
+    return tables_.Ensure(table, TableDefaults(registry(), table));
+  }
+  const AnyOptions& Get(const std::string& table) const {
+    const AnyOptions* o = tables_.Find(table);
+    return o != nullptr ? *o : TableDefaults(registry(), table);
+  }
+
+ private:
+  R& (*registry_)();
+  OptionTables tables_;
+};
+
 struct Config {
   struct Tuner {
-    std::string kind = "ift";
+    std::string kind = "ift";                  // a registered tuner
+    Tables<TunerRegistry> options{&Tuners};    // [tuner.<table>]
     std::vector<double> initial_gains;  // ρ0; [] = the controller's configured gains
     int max_iterations = TuneOptions::kTunerDefault;  // < 0: the tuner's own (ift: 8)
     int budget = 1000;
@@ -74,14 +122,6 @@ struct Config {
       std::vector<std::string> scale;  // "log" | "linear" per gain
       std::vector<double> start_lower, start_upper;
     } gains;
-    // Each tuner's options, declared once in its Options struct (VisitFields).
-    IftTuner::Options ift;
-    NloptTuner::Options nlopt;  // algorithm: from tuner.kind
-    CeresTuner::Options ceres;  // method: from tuner.kind
-    SpsaTuner::Options spsa;
-    RandomSearchTuner::Options random;
-    PagmoTuner::Options pagmo;  // algorithm: from tuner.kind
-    BoTuner::Options bo;
   } tuner;
 
   struct Compare {  // `tunebench compare`: tuners × repetitions on one budget
@@ -96,23 +136,16 @@ struct Config {
   } compare;
 
   struct Scenario {
-    std::string system = "two_link";
-    std::string constraint = "link2_horizontal";
-    std::vector<double> initial_q = {0.15, -0.2};
+    std::string system = "two_link";                       // a registered system
+    Tables<SystemRegistry> system_options{&Systems};       // [scenario.<table>]
+    std::string constraint = "link2_horizontal";           // a registered constraint
+    Tables<ConstraintRegistry> constraint_options{&Constraints};  // [scenario.<table>]
+    std::vector<double> initial_q = {0.15, -0.2};  // one per position of the system
     std::vector<double> initial_qdot = {0.0, 0.0};
     double period = 4.0 * std::numbers::pi;
-    struct TwoLink {
-      double l1 = 1.0, l2 = 2.0, g = 9.8, m1 = 1.0, m2 = 0.5;
-    } two_link;
-    struct SwingingLink {
-      double amplitude = 0.5, frequency = 0.5;
-    } swinging_link;
     struct Uncertainty {
-      std::string kind = "paper";
-      std::vector<double> sin_amplitude, cos_amplitude, frequency;  // kind = "sinusoid"
-      std::vector<double> offsets;                                  // kind = "constant"
-      std::vector<double> bounds;                                   // kind = "random"
-      std::uint64_t seed = 0;                                       // kind = "random"
+      std::string kind = "paper";                          // a registered uncertainty model
+      Tables<UncertaintyRegistry> options{&Uncertainties};  // [scenario.uncertainty.<table>]
     } uncertainty;
   } scenario;
 
@@ -132,19 +165,9 @@ struct Config {
   } noise;
 
   struct Controller {
-    std::string kind = "robust";
-    std::vector<double> gains;  // the gains it runs with untuned; [] = each gain's value below
-    double kp = 40.0;
-    double kd = 0.1;
-    struct Robust {
-      std::string layout = "shared";  // "shared" [kp, kd] | "per_constraint" [kp_1, kd_1, …]
-    } robust;
-    struct Arc {  // the ARC reconstruction's defaults for the two-link example (docs/arc.md)
-      std::vector<double> P;  // h × h row-major; empty = identity
-      double kappa = 5.0, k1 = 1.0, k2 = 0.1, alpha0 = 0.1, epsilon = 0.1;
-      double box_factor = 10.0;
-      bool tune_P = false;
-    } arc;
+    std::string kind = "robust";                       // a registered controller
+    Tables<ControllerRegistry> options{&Controllers};  // [controller.<table>]
+    std::vector<double> gains;  // the gains it runs with untuned; [] = each gain's declared value
   } controller;
 
   struct Cost {
@@ -154,63 +177,48 @@ struct Config {
   } cost;
 };
 
-// Hands a tuner's VisitFields(v) keys under a section ("step_a" → "tuner.ift.step_a").
-template <class Visitor>
-struct PrefixedVisitor {
-  Visitor& v;
-  std::string prefix;
-  template <class T>
-  void Field(std::string_view key, T* value, std::string_view doc) {
-    v.Field(prefix + "." + std::string(key), value, doc);
+// The tables of one family, each registered table under `section` ("controller" →
+// [controller.robust], [controller.arc], ...). With `active_only` only the chosen kind's table
+// (what run ids and instance keys hash: an unused table changes nothing).
+template <class Visitor, class R>
+void VisitTables(Visitor& v, const std::string& section, const std::string& kind,
+                 Tables<R>& tables, bool active_only) {
+  const std::string active = tables.TableOf(kind);
+  for (const auto* entry : tables.registry().tables()) {
+    if (active_only && entry->table != active) continue;
+    std::vector<std::string> users;
+    for (const auto& e : tables.registry().entries()) {
+      if (e.table == entry->table) users.push_back(e.name);
+    }
+    std::string doc = entry->description;
+    if (users.size() > 1) {
+      doc = "options of " + users.front();
+      for (std::size_t i = 1; i < users.size(); ++i) doc += ", " + users[i];
+    }
+    const std::string name = section + "." + entry->table;
+    v.Section(name, doc);
+    PrefixedOptionVisitor<Visitor> prefixed(v, name);
+    tables.Ensure(entry->table).Visit(prefixed);
   }
-  template <class E>
-  void Choice(std::string_view key, E* value, const std::vector<std::pair<std::string, E>>& choices,
-              std::string_view doc) {
-    v.Choice(prefix + "." + std::string(key), value, choices, doc);
-  }
-};
-
-template <class Visitor, class Options>
-void VisitTunerOptions(Visitor& v, const std::string& section, std::string_view doc,
-                       Options& options) {
-  v.Section(section, doc);
-  PrefixedVisitor<Visitor> prefixed{v, section};
-  options.VisitFields(prefixed);
 }
 
 // The keys, one visitor per section. Each entry: dotted key, pointer to the field, and its
-// documentation; tuners' options come from their own VisitFields.
+// documentation; components' options come from their own VisitFields.
 template <class Visitor>
-void VisitScenario(Visitor& v, Config& c) {
+void VisitScenario(Visitor& v, Config& c, bool active_only) {
   auto& s = c.scenario;
   v.Section("scenario", "The plant, the task and one experiment's period (docs/model.md, docs/model.md#servo-constraints, docs/simulation.md).");
-  v.Field("scenario.system", &s.system, "mechanical system: \"two_link\"");
-  v.Field("scenario.constraint", &s.constraint,
-          "servo constraint: \"link2_horizontal\" (θ1 + θ2 = 0) or \"swinging_link\" (h = 2)");
-  v.Field("scenario.initial_q", &s.initial_q, "q(0) [rad]");
-  v.Field("scenario.initial_qdot", &s.initial_qdot, "q̇(0) [rad/s]");
+  v.Field("scenario.system", &s.system, "mechanical system: `tunebench components` lists them");
+  v.Field("scenario.constraint", &s.constraint, "servo constraint (the task): `tunebench components`");
+  v.Field("scenario.initial_q", &s.initial_q, "q(0) [rad], one per position of the system");
+  v.Field("scenario.initial_qdot", &s.initial_qdot, "q̇(0) [rad/s], one per position");
   v.Field("scenario.period", &s.period, "Tp [s]: one experiment covers [0, Tp); default 4π");
-  v.Section("scenario.two_link", "Two-link manipulator (paper Table 1): nominal masses.");
-  v.Field("scenario.two_link.l1", &s.two_link.l1, "length of link 1 [m]");
-  v.Field("scenario.two_link.l2", &s.two_link.l2, "length of link 2 [m]");
-  v.Field("scenario.two_link.g", &s.two_link.g, "gravitational acceleration [m/s²]");
-  v.Field("scenario.two_link.m1", &s.two_link.m1, "nominal tip mass of link 1 [kg]");
-  v.Field("scenario.two_link.m2", &s.two_link.m2, "nominal tip mass of link 2 [kg]");
-  v.Section("scenario.swinging_link", "θ1 − amplitude·sin(frequency·t) = 0 and θ1 + θ2 = 0.");
-  v.Field("scenario.swinging_link.amplitude", &s.swinging_link.amplitude, "[rad]");
-  v.Field("scenario.swinging_link.frequency", &s.swinging_link.frequency, "[rad/s]");
   v.Section("scenario.uncertainty", "True parameters p(t) against the nominal p̄ (docs/model.md).");
   v.Field("scenario.uncertainty.kind", &s.uncertainty.kind,
-          "\"paper\" (Δm1 = 0.1 sin(t/2), Δm2 = 0.05 cos(t/2)), \"none\", \"sinusoid\", "
-          "\"constant\" or \"random\"");
-  v.Field("scenario.uncertainty.sin_amplitude", &s.uncertainty.sin_amplitude,
-          "sinusoid: Δp_i = sin_amplitude_i sin(frequency_i t) + cos_amplitude_i cos(frequency_i t)");
-  v.Field("scenario.uncertainty.cos_amplitude", &s.uncertainty.cos_amplitude, "sinusoid");
-  v.Field("scenario.uncertainty.frequency", &s.uncertainty.frequency, "sinusoid [rad/s]");
-  v.Field("scenario.uncertainty.offsets", &s.uncertainty.offsets, "constant: Δp_i");
-  v.Field("scenario.uncertainty.bounds", &s.uncertainty.bounds,
-          "random: Δp_i uniform in [−bounds_i, bounds_i], drawn once from seed");
-  v.Field("scenario.uncertainty.seed", &s.uncertainty.seed, "random: seed of the draw");
+          "uncertainty model: `tunebench components` lists them");
+  VisitTables(v, "scenario", s.system, s.system_options, active_only);
+  VisitTables(v, "scenario", s.constraint, s.constraint_options, active_only);
+  VisitTables(v, "scenario.uncertainty", s.uncertainty.kind, s.uncertainty.options, active_only);
 }
 
 template <class Visitor>
@@ -234,33 +242,13 @@ void VisitSimulation(Visitor& v, Config& c) {
 }
 
 template <class Visitor>
-void VisitController(Visitor& v, Config& c) {
+void VisitController(Visitor& v, Config& c, bool active_only) {
   v.Section("controller", "The controller under test (docs/controller.md).");
-  v.Field("controller.kind", &c.controller.kind,
-          "\"robust\" (τ = μ1 + K w, gains kp, kd), \"nominal\" (τ = μ1) or \"arc\" (Chen's "
-          "adaptive robust controller, gains kappa, k1, k2, epsilon)");
+  v.Field("controller.kind", &c.controller.kind, "controller: `tunebench components` lists them");
   v.Field("controller.gains", &c.controller.gains,
           "the controller's gains in its order (`tunebench simulate --print-gains`); [] = each "
-          "gain's configured value (kp, kd or controller.arc.*)");
-  v.Field("controller.kp", &c.controller.kp, "kP > 0 (robust; every constraint's kp_j)");
-  v.Field("controller.kd", &c.controller.kd, "kD > 0 (robust; every constraint's kd_j)");
-  v.Section("controller.robust", "The robust controller's gain layout.");
-  v.Field("controller.robust.layout", &c.controller.robust.layout,
-          "\"shared\" (ρ = [kp, kd], the paper's) or \"per_constraint\" (ρ = [kp_1, kd_1, …, "
-          "kp_h, kd_h])");
-  auto& arc = c.controller.arc;
-  v.Section("controller.arc", "Chen's ARC, a reconstruction (docs/arc.md): parameters.");
-  v.Field("controller.arc.P", &arc.P, "P (h × h, row-major, symmetric positive definite); [] = I");
-  v.Field("controller.arc.kappa", &arc.kappa, "κ > 0 (gain)");
-  v.Field("controller.arc.k1", &arc.k1, "adaptation gain k1 > 0 (gain)");
-  v.Field("controller.arc.k2", &arc.k2, "leakage k2 > 0 (gain)");
-  v.Field("controller.arc.alpha0", &arc.alpha0, "α̂(0) > 0 (fixed)");
-  v.Field("controller.arc.epsilon", &arc.epsilon,
-          "boundary layer ε > 0 (gain; ≤ 0.01 is unstable when sampled at T = 1e-3)");
-  v.Field("controller.arc.box_factor", &arc.box_factor,
-          "default tuning box of each gain: [value / f, value × f], f > 1");
-  v.Field("controller.arc.tune_P", &arc.tune_P,
-          "also tune P's diagonal: gains p_1 … p_h (P then diagonal, its diagonal the default)");
+          "gain's configured value in the controller's table");
+  VisitTables(v, "controller", c.controller.kind, c.controller.options, active_only);
 }
 
 template <class Visitor>
@@ -292,7 +280,7 @@ void VisitCompare(Visitor& v, Config& c) {
 }
 
 template <class Visitor>
-void VisitTuner(Visitor& v, Config& c) {
+void VisitTuner(Visitor& v, Config& c, bool active_only) {
   auto& t = c.tuner;
   v.Section("tuner", "The tuner and what it may spend (docs/ift.md).");
   v.Field("tuner.kind", &t.kind, "tuner name from the registry: `tunebench tuners` lists them");
@@ -317,31 +305,19 @@ void VisitTuner(Visitor& v, Config& c) {
   v.Field("tuner.gains.start_lower", &t.gains.start_lower,
           "lower corner of the box random starts are drawn from (log-uniformly)");
   v.Field("tuner.gains.start_upper", &t.gains.start_upper, "upper corner of the start box");
-  VisitTunerOptions(v, "tuner.ift", "IFT Gauss–Newton: ρ ← Π(ρ − γ_k R⁻¹ est∇J), γ_k = step_a / "
-                    "k^step_p (docs/ift.md).", t.ift);
-  VisitTunerOptions(v, "tuner.nlopt", "NLopt derivative-free tuners (tuner.kind = "
-                    "\"nlopt-ln_bobyqa\", ...).", t.nlopt);
-  VisitTunerOptions(v, "tuner.ceres", "Ceres least squares on the 2N residuals (\"ceres-lm\", "
-                    "\"ceres-dogleg\").", t.ceres);
-  VisitTunerOptions(v, "tuner.spsa", "SPSA in log gains, Spall's gains a_k = a/(k+1+A)^alpha, "
-                    "c_k = c/(k+1)^gamma.", t.spsa);
-  VisitTunerOptions(v, "tuner.random", "Log-uniform random search in the box: the floor.", t.random);
-  VisitTunerOptions(v, "tuner.pagmo", "pagmo2 population tuners in log gains (\"pagmo-cmaes\" with "
-                    "IPOP restarts, \"pagmo-xnes\", \"pagmo-sade\", \"pagmo-pso\"); one generation "
-                    "per iteration.", t.pagmo);
-  VisitTunerOptions(v, "tuner.bo", "Bayesian optimisation (\"bo\"): GP (Matérn 5/2, ARD) on log J "
-                    "over log gains, EI or LCB.", t.bo);
+  VisitTables(v, "tuner", t.kind, t.options, active_only);
 }
 
 // Every key once: the reader, the writer, the canonical form and the documentation all walk it.
+// `active_only`: only the chosen kinds' tables (the canonical form of run ids).
 template <class Visitor>
-void VisitConfig(Visitor& v, Config& c) {
-  VisitScenario(v, c);
+void VisitConfig(Visitor& v, Config& c, bool active_only = false) {
+  VisitScenario(v, c, active_only);
   VisitSimulation(v, c);
-  VisitController(v, c);
+  VisitController(v, c, active_only);
   VisitCost(v, c);
   VisitCompare(v, c);
-  VisitTuner(v, c);
+  VisitTuner(v, c, active_only);
 }
 
 // Reads TOML text (`source` names it in messages). Keys not given keep their defaults. Unknown
@@ -352,13 +328,19 @@ Config LoadConfig(const std::string& path);
 // to the same Config (numbers are written in shortest round-trip form).
 std::string ToToml(const Config& config);
 
-// Validates every value of `config` that needs no model (ranges, names, sizes, every tuner's
-// options); throws ConfigError. What depends on the controller (the gain space) is checked by
-// experiments/setup's CheckSetup before anything runs.
+// Validates every value of `config` that needs no model: the core's ranges, every family's kind
+// (registered) and every table (its own IsValid, message prefixed with the table's section);
+// throws ConfigError. What depends on the built objects (sizes against the system, the gain
+// space) is checked by experiments/setup's CheckSetup before anything runs.
 void Validate(const Config& config);
 
-// The effective values in a canonical form: one "key = value" line per key, sorted, numbers
-// in shortest round-trip form, no documentation. What run ids hash.
+// The effective values in a canonical form: one "key = value" line per key of the core and of
+// the chosen kinds' tables, sorted, numbers in shortest round-trip form, no documentation. What
+// run ids hash.
+
+// A component's error message ("amplitude = nan is invalid: ...", or one that already starts
+// with the table: "tuner.nlopt.initial_step = 0 ...") as a config error naming the full key.
+std::string QualifiedError(const std::string& section, const std::string& message);
 std::string CanonicalValues(const Config& config);
 
 }  // namespace tunebench

@@ -7,11 +7,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "lib/control/arc_controller.h"
 #include "lib/control/robust_controller.h"
-#include "lib/model/two_link_constraints.h"
-#include "lib/model/two_link_manipulator.h"
-#include "lib/model/uncertainty.h"
 #include "lib/sim/cost.h"
 
 namespace tunebench {
@@ -52,38 +48,80 @@ class GainSpaceRunner final : public ExperimentRunner {
   GainSpace gains_;
 };
 
-std::shared_ptr<const UncertaintyModel> BuildUncertainty(const Config::Scenario::Uncertainty& u) {
-  if (u.kind == "paper") return SinusoidalUncertainty::Paper();
-  if (u.kind == "none") return std::make_shared<NoUncertainty>();
-  if (u.kind == "sinusoid") {
-    std::vector<SinusoidalUncertainty::Term> terms;
-    for (std::size_t i = 0; i < u.frequency.size(); ++i) {
-      terms.push_back({u.sin_amplitude[i], u.cos_amplitude[i], u.frequency[i]});
-    }
-    return std::make_shared<SinusoidalUncertainty>(std::move(terms));
+// A registered component from its family's registry: its errors (std::invalid_argument naming
+// an option of its table) become config errors naming the full key.
+template <class R, class... Context>
+auto MakeComponent(const std::string& kind_key, const std::string& section, const std::string& kind,
+                   const Tables<R>& tables, const Context&... context) {
+  if (tables.registry().Find(kind) == nullptr) {
+    std::vector<std::string> names;
+    for (const std::string& n : tables.registry().names()) names.push_back("\"" + n + "\"");
+    Fail(kind_key, "\"" + kind + "\"", fmt::format("one of {}", fmt::join(names, ", ")));
   }
-  if (u.kind == "constant") return std::make_shared<ConstantOffsetUncertainty>(u.offsets);
-  return MakeRandomOffsetUncertainty(u.bounds, u.seed);
+  const std::string table = tables.TableOf(kind);
+  try {
+    return tables.registry().Get(kind).make(tables.Get(table), context...);
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(QualifiedError(section + "." + table, e.what()));
+  }
 }
 
-std::shared_ptr<const Controller> BuildArcController(const Config& config, const Scenario& scenario) {
-  const int h = scenario.constraint->num_constraints();
-  const auto& c = config.controller.arc;
-  ArcController::Options o;
-  o.kappa = c.kappa;
-  o.k1 = c.k1;
-  o.k2 = c.k2;
-  o.alpha0 = c.alpha0;
-  o.epsilon = c.epsilon;
-  o.box_factor = c.box_factor;
-  o.tune_P = c.tune_P;
-  if (!c.P.empty()) {
-    o.P = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        c.P.data(), h, h);
+// q(0) or q̇(0): one value per position of the built system.
+PositionVector InitialState(const std::string& key, const std::vector<double>& values,
+                            const MechanicalSystem& system) {
+  if (static_cast<int>(values.size()) != system.num_positions()) {
+    Fail(key, List(values),
+         fmt::format("{} values, one per position of system '{}' {}", system.num_positions(),
+                     system.name(), List(system.position_names())));
   }
+  return Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
+}
+
+Scenario BuildValidatedScenario(const Config& config) {
+  const auto& s = config.scenario;
+  Scenario scenario;
+  scenario.name = s.constraint;
+  scenario.system = MakeComponent("scenario.system", "scenario", s.system, s.system_options);
+  scenario.constraint = MakeComponent("scenario.constraint", "scenario", s.constraint,
+                                      s.constraint_options, scenario.system);
+  scenario.uncertainty = MakeComponent("scenario.uncertainty.kind", "scenario.uncertainty",
+                                       s.uncertainty.kind, s.uncertainty.options, scenario.system);
+  if (scenario.constraint->num_positions() != scenario.system->num_positions()) {
+    Fail("scenario.constraint", "\"" + s.constraint + "\"",
+         fmt::format("a constraint for system '{}' with {} positions (it is written for {})",
+                     s.system, scenario.system->num_positions(),
+                     scenario.constraint->num_positions()));
+  }
+  scenario.q0 = InitialState("scenario.initial_q", s.initial_q, *scenario.system);
+  scenario.qdot0 = InitialState("scenario.initial_qdot", s.initial_qdot, *scenario.system);
+  scenario.period = s.period;
   std::string error;
-  if (!o.IsValid(h, &error)) throw ConfigError("config key " + error);
-  return std::make_shared<ArcController>(scenario.system, h, o);
+  if (!scenario.IsValid(&error)) throw ConfigError(error);
+  return scenario;
+}
+
+std::shared_ptr<const Controller> BuildValidatedController(const Config& config,
+                                                           const Scenario& scenario) {
+  return MakeComponent("controller.kind", "controller", config.controller.kind, config.controller.options,
+                       ControllerContext{scenario.system, scenario.constraint});
+}
+
+SimulationOptions BuildValidatedSimulationOptions(const Config& config) {
+  SimulationOptions o;
+  o.sample_time = config.simulation.sample_time;
+  o.mode = config.simulation.mode == "digital" ? ControlMode::kDigital : ControlMode::kContinuous;
+  o.integrator = config.simulation.integrator == "rk4" ? IntegratorKind::kRk4 : IntegratorKind::kDopri5;
+  o.absolute_tolerance = config.simulation.absolute_tolerance;
+  o.relative_tolerance = config.simulation.relative_tolerance;
+  o.velocity_bound = config.simulation.velocity_bound;
+  o.noise.sigma_y = config.noise.sigma_y;
+  o.noise.sigma_ydot = config.noise.sigma_ydot;
+  o.noise.seed = config.noise.seed;
+  std::string error;
+  if (!o.IsValid(&error)) throw ConfigError(error);
+  return o;
 }
 
 // One of tuner.gains' per-gain lists: empty takes the controller's, else one entry per gain.
@@ -166,61 +204,32 @@ GainVector GainSpace::Full(const GainVector& tuned) const {
 
 Scenario BuildScenario(const Config& config) {
   Validate(config);
-  const auto& s = config.scenario;
-  Scenario scenario;
-  scenario.name = s.constraint;
-  TwoLinkManipulator::Options arm;
-  arm.l1 = s.two_link.l1;
-  arm.l2 = s.two_link.l2;
-  arm.g = s.two_link.g;
-  arm.m1_nominal = s.two_link.m1;
-  arm.m2_nominal = s.two_link.m2;
-  scenario.system = std::make_shared<TwoLinkManipulator>(arm);
-  if (s.constraint == "link2_horizontal") {
-    scenario.constraint = std::make_shared<LinkTwoHorizontalConstraint>();
-  } else {
-    scenario.constraint = std::make_shared<SwingingLinkConstraint>(s.swinging_link.amplitude,
-                                                                   s.swinging_link.frequency);
-  }
-  scenario.uncertainty = BuildUncertainty(s.uncertainty);
-  scenario.q0 = Eigen::Map<const Eigen::VectorXd>(s.initial_q.data(), 2);
-  scenario.qdot0 = Eigen::Map<const Eigen::VectorXd>(s.initial_qdot.data(), 2);
-  scenario.period = s.period;
-  std::string error;
-  if (!scenario.IsValid(&error)) throw ConfigError(error);
-  return scenario;
+  return BuildValidatedScenario(config);
 }
 
 SimulationOptions BuildSimulationOptions(const Config& config) {
   Validate(config);
-  SimulationOptions o;
-  o.sample_time = config.simulation.sample_time;
-  o.mode = config.simulation.mode == "digital" ? ControlMode::kDigital : ControlMode::kContinuous;
-  o.integrator = config.simulation.integrator == "rk4" ? IntegratorKind::kRk4 : IntegratorKind::kDopri5;
-  o.absolute_tolerance = config.simulation.absolute_tolerance;
-  o.relative_tolerance = config.simulation.relative_tolerance;
-  o.velocity_bound = config.simulation.velocity_bound;
-  o.noise.sigma_y = config.noise.sigma_y;
-  o.noise.sigma_ydot = config.noise.sigma_ydot;
-  o.noise.seed = config.noise.seed;
-  std::string error;
-  if (!o.IsValid(&error)) throw ConfigError(error);
-  return o;
+  return BuildValidatedSimulationOptions(config);
 }
 
 std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario) {
   Validate(config);
-  const auto& c = config.controller;
-  const int h = scenario.constraint->num_constraints();
-  if (c.kind == "arc") return BuildArcController(config, scenario);
-  if (c.kind == "nominal") return std::make_shared<NominalController>(scenario.system);
-  RobustController::Gains gains;
-  gains.layout = c.robust.layout == "per_constraint" ? RobustController::Layout::kPerConstraint
-                                                     : RobustController::Layout::kShared;
-  gains.num_constraints = h;
-  gains.kp = c.kp;
-  gains.kd = c.kd;
-  return std::make_shared<RobustController>(scenario.system, gains);
+  return BuildValidatedController(config, scenario);
+}
+
+std::unique_ptr<Tuner> MakeTuner(const std::string& name, const Config& config,
+                                 const std::string& key) {
+  return MakeComponent(key, "tuner", name, config.tuner.options);
+}
+
+std::unique_ptr<Tuner> MakeTunerFor(const std::string& name, const Config& config,
+                                    const GainBox& box, const std::string& key) {
+  auto tuner = MakeTuner(name, config, key);
+  std::string error;
+  if (!tuner->Accepts(box, &error)) {
+    throw ConfigError(fmt::format("tuner '{}' cannot tune this problem: {}", name, error));
+  }
+  return tuner;
 }
 
 GainSpace BuildGainSpace(const Config& config, const Controller& controller) {
@@ -272,6 +281,17 @@ GainSpace BuildGainSpace(const Config& config, const Controller& controller) {
                        Repr(space.box.upper[i])));
     }
   }
+  // Every point of the box must be gains the controller accepts (a linear box reaching kp <= 0
+  // would otherwise pass here and fail every experiment). Validity is per gain and an interval,
+  // so the two corners decide.
+  for (const auto& [corner, key] : {std::pair{&space.box.lower, "tuner.gains.lower"},
+                                    std::pair{&space.box.upper, "tuner.gains.upper"}}) {
+    std::string why;
+    if (!controller.ValidateGains(space.Full(*corner), &why)) {
+      Fail(key, List(std::vector<double>(corner->data(), corner->data() + corner->size())),
+           fmt::format("a gain box of gains controller '{}' accepts: {}", controller.name(), why));
+    }
+  }
   // ρ0 from the controller's configured gains may lie outside the box (simulate at any gains);
   // tuning from it then fails in Tuner::Tune. A ρ0 given for tuning must lie inside.
   if (!config.tuner.initial_gains.empty() && !space.box.Contains(space.initial)) {
@@ -294,14 +314,16 @@ LambdaChoice ResolveLambda(const Config& config) {
   }
   // The criterion belongs to the scenario: calibrated on the paper's controller, noise-free,
   // whatever controller is tuned and whatever noise the experiments carry.
+  // (docs/cost.md: λ is defined by the paper's [kP, kD] law, so it names that controller.)
   Config calibration = config;
   calibration.noise.sigma_y = calibration.noise.sigma_ydot = 0;
   calibration.controller.kind = "robust";
-  calibration.controller.robust.layout = "shared";
+  calibration.controller.options.Table<RobustController::Options>("robust").layout =
+      RobustController::Layout::kShared;
   calibration.controller.gains = config.cost.calibration_gains;
-  const Scenario scenario = BuildScenario(calibration);
-  const Experiment experiment(scenario, BuildController(calibration, scenario),
-                              BuildSimulationOptions(calibration));
+  const Scenario scenario = BuildValidatedScenario(calibration);
+  const Experiment experiment(scenario, BuildValidatedController(calibration, scenario),
+                              BuildValidatedSimulationOptions(calibration));
   ExperimentInput input;
   input.gains = Eigen::Map<const Eigen::VectorXd>(config.cost.calibration_gains.data(), 2);
   const Trace trace = experiment.Run(input);
@@ -339,19 +361,19 @@ LambdaChoice ResolveLambda(const Config& config) {
 
 void CheckSetup(const Config& config) {
   Validate(config);
-  const Scenario scenario = BuildScenario(config);
-  const auto controller = BuildController(config, scenario);
+  const Scenario scenario = BuildValidatedScenario(config);
+  const auto controller = BuildValidatedController(config, scenario);
   BuildGainSpace(config, *controller);
 }
 
 StudySetup BuildSetup(const Config& config) {
   StudySetup s;
   s.config = config;
-  Validate(config);
-  s.scenario = BuildScenario(config);
-  s.controller = BuildController(config, s.scenario);
+  Validate(config);  // once: the pieces below take the validated config
+  s.scenario = BuildValidatedScenario(config);
+  s.controller = BuildValidatedController(config, s.scenario);
   s.gains = BuildGainSpace(config, *s.controller);
-  s.simulation = BuildSimulationOptions(config);
+  s.simulation = BuildValidatedSimulationOptions(config);
   SimulationOptions clean = s.simulation;
   clean.noise = NoiseOptions{};
   s.experiment = std::make_shared<const Experiment>(s.scenario, s.controller, s.simulation);

@@ -6,8 +6,9 @@
 //   Problem problem = setup.MakeProblem(config.tuner.budget);
 //   tuner->Tune(problem, setup.gains.initial, options);
 //
-// No other file constructs a controller or resolves λ, so every command honours every key the
-// same way. Adding a controller touches BuildController (setup.cc) and Validate (config.cc).
+// No other file constructs a component or resolves λ, so every command honours every key the
+// same way. The components come from their registries (lib/components/components.h,
+// tuners/registry.h): adding one touches nothing here.
 #pragma once
 
 #include <cmath>
@@ -21,6 +22,7 @@
 #include "lib/sim/experiment.h"
 #include "lib/sim/scenario.h"
 #include "tuners/problem.h"
+#include "tuners/tuner.h"
 
 namespace tunebench {
 
@@ -84,6 +86,13 @@ Scenario BuildScenario(const Config& config);
 SimulationOptions BuildSimulationOptions(const Config& config);
 std::shared_ptr<const Controller> BuildController(const Config& config, const Scenario& scenario);
 GainSpace BuildGainSpace(const Config& config, const Controller& controller);
+// The tuner `name` with its table's options from `config` (ConfigError naming the key when they
+// are invalid; `key` is where the name came from, for the message of an unknown one);
+// MakeTunerFor also checks that it accepts the gain space (dimension, names).
+std::unique_ptr<Tuner> MakeTuner(const std::string& name, const Config& config,
+                                 const std::string& key = "tuner.kind");
+std::unique_ptr<Tuner> MakeTunerFor(const std::string& name, const Config& config, const GainBox& box,
+                                    const std::string& key = "tuner.kind");
 // cost.lambda, or the calibrated value from one noise-free experiment of the paper's robust
 // controller at cost.calibration_gains (the criterion is the scenario's, whatever is tuned).
 LambdaChoice ResolveLambda(const Config& config);

@@ -11,6 +11,8 @@
 #include "experiments/io/trace_csv.h"
 #include "experiments/setup/setup.h"
 #include "experiments/studies/verdict.h"
+#include "lib/control/arc_controller.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 
@@ -49,7 +51,7 @@ StudySetup VariantSetup(const Config& config, const std::string& kind, bool nomi
   Config c = config;
   c.controller.kind = kind;
   c.controller.gains.clear();
-  c.controller.robust.layout = "shared";
+  c.controller.options.Table<RobustController::Options>("robust").layout = RobustController::Layout::kShared;
   c.tuner.gains = {};
   c.tuner.initial_gains.clear();
   c.cost.lambda = {false, 0.0};
@@ -149,8 +151,8 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
                    "of the constraint value θ1 + θ2 (desired 0); \"late\" is the last quarter "
                    "of the period; energy is ∫‖τ‖² dt.\n\n",
                    Gains(result.rho_untuned), Gains(result.rho_tuned), result.tuned_how,
-                   config.controller.arc.kappa, config.controller.arc.k1, config.controller.arc.k2,
-                   config.controller.arc.alpha0, config.controller.arc.epsilon)
+                   config.controller.options.Table<ArcController::Options>("arc").kappa, config.controller.options.Table<ArcController::Options>("arc").k1, config.controller.options.Table<ArcController::Options>("arc").k2,
+                   config.controller.options.Table<ArcController::Options>("arc").alpha0, config.controller.options.Table<ArcController::Options>("arc").epsilon)
     << "| controller | outcome | RMS err | peak err | RMS err late | peak err late | RMS τ1 | peak τ1 | RMS τ2 | peak τ2 | energy |\n"
     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : result.metrics) {

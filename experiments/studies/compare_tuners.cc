@@ -27,7 +27,8 @@
 #include "experiments/io/manifest.h"
 #include "experiments/studies/landscape.h"
 #include "experiments/suite/problems.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "lib/core/random.h"
 #include "lib/sim/cost.h"
 
@@ -173,7 +174,7 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
   tune.seed = StreamSeed(config.compare.seed ^ 0x5bd1e995ULL ^ seed, static_cast<std::uint64_t>(r));
   tune.observers = {&recorder};
   try {
-    const TuneSummary s = TunerRegistry::Global().Create(tuner, config)->Tune(problem, start, tune);
+    const TuneSummary s = MakeTuner(tuner, config)->Tune(problem, start, tune);
     run.reason = ToString(s.reason);
     run.message = s.message;
     run.wall_seconds = s.wall_seconds;
@@ -270,9 +271,9 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
 // tuner that accepts at least one. Pairs a tuner cannot tune are listed, not run.
 void ChooseTuners(const Config& config, CompareResult* result) {
   const bool all = config.compare.tuners.empty();
-  const std::vector<std::string> names = all ? TunerRegistry::Global().names() : config.compare.tuners;
+  const std::vector<std::string> names = all ? Tuners().names() : config.compare.tuners;
   for (const std::string& name : names) {
-    const auto tuner = TunerRegistry::Global().Create(name, config);  // validates the name
+    const auto tuner = MakeTuner(name, config, "compare.tuners");  // validates the name
     int accepted = 0;
     std::string why;
     for (const CompareInstance& inst : result->instances) {
@@ -344,7 +345,7 @@ JobList BuildJobs(const Config& config, const CompareResult& result) {
     }
     for (const std::string& tuner : result.tuners) {
       std::string why;
-      if (!TunerRegistry::Global().Create(tuner, config)->Accepts(inst.setup->gains.box, &why)) continue;
+      if (!MakeTuner(tuner, config)->Accepts(inst.setup->gains.box, &why)) continue;
       for (int r = 0; r < R; ++r) list.jobs.push_back({k, tuner, r});
     }
   }

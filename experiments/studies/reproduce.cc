@@ -17,8 +17,10 @@
 #include "experiments/suite/truth.h"
 #include "lib/sim/batch.h"
 #include "experiments/studies/verdict.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "tuners/ift/ift_tuner.h"
+#include "lib/control/robust_controller.h"
 
 namespace tunebench {
 namespace {
@@ -37,7 +39,7 @@ GainVector Gains(double kp, double kd) {
 }
 
 IftRun RunIft(const StudySetup& setup, double a, int p, int iterations) {
-  IftTuner::Options o = setup.config.tuner.ift;
+  IftTuner::Options o = setup.config.tuner.options.Table<IftTuner::Options>("ift");
   o.step_a = a;
   o.step_p = p;
   Problem problem = setup.MakeProblem(setup.config.tuner.budget);
@@ -73,7 +75,7 @@ double Rel(const GainVector& a, const GainVector& b) { return (a - b).norm() / b
 
 // The step size a: the configured default, or the scan that chose it (writes calibration.csv).
 void ChooseStepSize(const StudySetup& setup, const ReproduceOptions& options, ReproductionResult* r) {
-  r->a = setup.config.tuner.ift.step_a;
+  r->a = setup.config.tuner.options.Table<IftTuner::Options>("ift").step_a;
   r->a_how = fmt::format(
       "tuner.ift.step_a = {} (the default, chosen by the scan of `tunebench reproduce "
       "--calibrate`; see calibration.csv when it was rerun)",
@@ -105,7 +107,7 @@ void ChooseStepSize(const StudySetup& setup, const ReproduceOptions& options, Re
 
 // IFT's 2-experiment estimate at ρ (noise-free) against central finite differences.
 void GradientCheck(const StudySetup& setup, const GainVector& rho, GainVector* ift, GainVector* fd) {
-  const double s = setup.config.tuner.ift.injection_scale;
+  const double s = setup.config.tuner.options.Table<IftTuner::Options>("ift").injection_scale;
   Trace e1, e2;
   ExperimentInput in;
   in.gains = rho;
@@ -129,7 +131,7 @@ void PaperGainsCheck(const StudySetup& setup, ReproductionResult* r) {
 
 // The set-up line of REPORT.md, from the effective configuration.
 std::string IftSetupLine(const StudySetup& setup) {
-  const auto& ift = setup.config.tuner.ift;
+  const auto& ift = setup.config.tuner.options.Table<IftTuner::Options>("ift");
   const GainBox& box = setup.gains.box;
   const bool third = ift.third_experiment == IftTuner::ThirdExperiment::kAlways ||
                      (ift.third_experiment == IftTuner::ThirdExperiment::kAuto && setup.noisy());
@@ -151,13 +153,13 @@ std::string IftSetupLine(const StudySetup& setup) {
 }  // namespace
 
 ReproductionResult ComputeReproduction(const Config& config, const ReproduceOptions& options) {
-  if (config.controller.kind != "robust" || config.controller.robust.layout != "shared" ||
+  if (config.controller.kind != "robust" || config.controller.options.Table<RobustController::Options>("robust").layout != RobustController::Layout::kShared ||
       !config.tuner.gains.names.empty()) {
     throw ConfigError(fmt::format(
         "reproduce tunes the paper's robust controller [kp, kd]: controller.kind = \"robust\", "
         "controller.robust.layout = \"shared\" and tuner.gains.names = [] expected, got \"{}\", "
         "\"{}\" and {} names",
-        config.controller.kind, config.controller.robust.layout, config.tuner.gains.names.size()));
+        config.controller.kind, ToString(config.controller.options.Table<RobustController::Options>("robust").layout), config.tuner.gains.names.size()));
   }
   ReproductionResult r;
   r.setup = std::make_shared<const StudySetup>(BuildSetup(config));

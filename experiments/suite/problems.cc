@@ -9,6 +9,10 @@
 
 #include "experiments/setup/setup.h"
 #include "lib/core/random.h"
+#include "lib/control/arc_controller.h"
+#include "lib/control/robust_controller.h"
+#include "lib/model/two_link_constraints.h"
+#include "lib/model/uncertainty.h"
 
 namespace tunebench {
 namespace {
@@ -68,7 +72,7 @@ Config StructureOf(const std::string& base) {
     c.scenario.constraint = "swinging_link";
   }
   if (base == "swinging-link") {
-    c.controller.robust.layout = "per_constraint";
+    c.controller.options.Table<RobustController::Options>("robust").layout = RobustController::Layout::kPerConstraint;
     box({0.1, 0.01, 0.1, 0.01}, {3e4, 3e4, 3e4, 3e4});  // [kp_1, kd_1, kp_2, kd_2]
   }
   // ARC: ε's box reaches 10^-3 (10^-4 on the swinging task), below where the adaptive ARC
@@ -78,12 +82,12 @@ Config StructureOf(const std::string& base) {
   // bound in 6 of 15), kept at its configured 0.1.
   if (base == "arc" || base == "arc-swinging-5-bound") c.controller.kind = "arc";
   if (base == "arc") {
-    c.controller.arc.k1 = 1e-3;
+    c.controller.options.Table<ArcController::Options>("arc").k1 = 1e-3;
     c.tuner.gains.names = {"kappa", "k2", "epsilon"};
     box({0.05, 1e-3, 1e-3}, {500, 10, 10});
   }
   if (base == "arc-swinging-5-bound") {
-    c.controller.arc.tune_P = true;
+    c.controller.options.Table<ArcController::Options>("arc").tune_P = true;
     c.tuner.gains.names = {"kappa", "k1", "epsilon", "p_1", "p_2"};
     box({1e-3, 0.01, 1e-4, 0.01, 0.01}, {500, 1000, 10, 100, 100});  // [κ, k1, ε, p_1, p_2]
   }
@@ -94,8 +98,8 @@ Config StructureOf(const std::string& base) {
 void Randomise(Config* c, const std::string& base, int instance) {
   Random rng(StreamSeed(NameSeed(base), static_cast<std::uint64_t>(instance)));
   // The mass uncertainty: the paper's amplitudes × U(0.5, 1.5), random phase, frequency × U(0.8, 1.25).
-  auto& u = c->scenario.uncertainty;
-  u.kind = "sinusoid";
+  c->scenario.uncertainty.kind = "sinusoid";
+  auto& u = c->scenario.uncertainty.options.Table<SinusoidalUncertainty::Options>("sinusoid");
   u.sin_amplitude.clear();
   u.cos_amplitude.clear();
   u.frequency.clear();
@@ -107,8 +111,9 @@ void Randomise(Config* c, const std::string& base, int instance) {
   }
   // The initial state, and the task's amplitude and frequency.
   for (double& q : c->scenario.initial_q) q += rng.Uniform(-0.05, 0.05);
-  c->scenario.swinging_link.amplitude *= rng.Uniform(0.6, 1.4);
-  c->scenario.swinging_link.frequency *= std::exp(rng.Uniform(std::log(0.8), std::log(1.25)));
+  auto& task = c->scenario.constraint_options.Table<SwingingLinkConstraint::Options>("swinging_link");
+  task.amplitude *= rng.Uniform(0.6, 1.4);
+  task.frequency *= std::exp(rng.Uniform(std::log(0.8), std::log(1.25)));
 }
 
 // A seeded shift of the gain box by 10^U(−0.5, 0.5) per gain, so the optimum's place in the box

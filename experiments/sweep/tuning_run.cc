@@ -12,8 +12,10 @@
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
 #include "experiments/setup/setup.h"
-#include "experiments/tuner_registry.h"
+#include "experiments/setup/setup.h"
+#include "tuners/registry.h"
 #include "lib/core/random.h"
+#include "lib/model/uncertainty.h"
 
 namespace tunebench {
 namespace {
@@ -240,7 +242,7 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   result.run_id = RunId(config);
   result.tuner = config.tuner.kind;
   result.gain_names = setup.gains.names;
-  auto tuner = TunerRegistry::Global().CreateFor(config.tuner.kind, config, setup.gains.box);
+  auto tuner = MakeTunerFor(config.tuner.kind, config, setup.gains.box);
   nlohmann::json manifest = NewManifest(command);
   manifest["started"] = UtcNow();  // this run's start (a sweep runs many in one process)
   manifest["run_id"] = result.run_id;
@@ -248,7 +250,7 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   for (const auto& [k, v] : axes) manifest["axes"][k] = v;
   manifest["seeds"] = {{"noise.seed", config.noise.seed},
                        {"tuner.seed", config.tuner.seed},
-                       {"scenario.uncertainty.seed", config.scenario.uncertainty.seed}};
+                       {"scenario.uncertainty.seed", config.scenario.uncertainty.options.Table<RandomOffsetOptions>("random").seed}};
 
   Problem problem = setup.MakeProblem(config.tuner.budget);
   problem.set_batch_threads(batch_threads);

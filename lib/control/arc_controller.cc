@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
@@ -11,38 +12,51 @@
 
 namespace tunebench {
 
-bool ArcController::Options::IsValid(int h, std::string* error) const {
+bool ArcController::Options::IsValid(std::string* error) const {
   auto positive = [&](const char* key, double v) {
     if (std::isfinite(v) && v > 0) return true;
-    *error = fmt::format("controller.arc.{} = {} is invalid: expected a finite number > 0", key, v);
+    *error = fmt::format("{} = {} is invalid: expected a finite number > 0", key, v);
     return false;
   };
   if (!(std::isfinite(box_factor) && box_factor > 1)) {
-    *error = fmt::format("controller.arc.box_factor = {} is invalid: expected a finite number > 1",
-                         box_factor);
+    *error = fmt::format("box_factor = {} is invalid: expected a finite number > 1", box_factor);
     return false;
   }
   if (!positive("kappa", kappa) || !positive("k1", k1) || !positive("k2", k2) ||
       !positive("alpha0", alpha0) || !positive("epsilon", epsilon)) {
     return false;
   }
-  if (P.size() == 0) return true;
-  if (tune_P && !P.isDiagonal()) {
-    *error = "controller.arc.P is invalid: expected a diagonal matrix when controller.arc.tune_P";
+  const auto side = static_cast<std::size_t>(std::lround(std::sqrt(static_cast<double>(P.size()))));
+  if (side * side != P.size() || side > static_cast<std::size_t>(kMaxConstraints)) {
+    *error = fmt::format("P has {} entries: expected h × h (row-major), h <= {}", P.size(),
+                         kMaxConstraints);
     return false;
   }
-  if (P.rows() != h || P.cols() != h) {
-    *error = fmt::format("controller.arc.P is {} × {}: expected h × h = {} × {}", P.rows(),
-                         P.cols(), h, h);
+  if (P.empty()) return true;
+  const auto n = static_cast<Eigen::Index>(side);
+  const Eigen::MatrixXd M =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(P.data(), n, n);
+  if (tune_P && !M.isDiagonal()) {
+    *error = "P is invalid: expected a diagonal matrix when tune_P";
     return false;
   }
-  if (!P.allFinite() || (P - P.transpose()).norm() > 1e-12 * P.norm()) {
-    *error = "controller.arc.P is invalid: expected a finite symmetric matrix";
+  if (!M.allFinite() || (M - M.transpose()).norm() > 1e-12 * M.norm()) {
+    *error = "P is invalid: expected a finite symmetric matrix";
     return false;
   }
-  const Eigen::LLT<Eigen::MatrixXd> llt(P);
+  const Eigen::LLT<Eigen::MatrixXd> llt(M);
   if (llt.info() != Eigen::Success) {
-    *error = "controller.arc.P is invalid: expected a positive definite matrix";
+    *error = "P is invalid: expected a positive definite matrix";
+    return false;
+  }
+  return true;
+}
+
+bool ArcController::Options::IsValid(int h, std::string* error) const {
+  if (!IsValid(error)) return false;
+  if (!P.empty() && P.size() != static_cast<std::size_t>(h) * static_cast<std::size_t>(h)) {
+    *error = fmt::format("P has {} entries: expected h × h = {} × {} (row-major) for {} constraints",
+                         P.size(), h, h, h);
     return false;
   }
   return true;
@@ -69,7 +83,8 @@ ArcController::ArcController(std::shared_ptr<const MechanicalSystem> system, int
   if (options_.P.size() == 0) {
     P_ = BoundedMatrix<kMaxConstraints, kMaxConstraints>::Identity(num_constraints, num_constraints);
   } else {
-    P_ = options_.P;
+    P_ = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        options_.P.data(), num_constraints, num_constraints);
   }
 }
 
@@ -91,6 +106,21 @@ std::vector<GainSpec> ArcController::gain_specs() const {
     }
   }
   return specs;
+}
+
+// A subclass would inherit law_description() while it could change Compute, and the fused loop
+// would then run the wrong law.
+static_assert(std::is_final_v<ArcController>,
+              "ArcController describes its law to the fused loop: keep it final");
+
+std::optional<ControlLawDescription> ArcController::law_description() const {
+  ControlLawDescription law;
+  law.kind = ControlLawDescription::Kind::kArc;
+  law.model = &uk_.system();
+  law.rank_tolerance = uk_.options().rank_tolerance;
+  law.P = P_;
+  law.tune_P = options_.tune_P;
+  return law;
 }
 
 ControllerStateVector ArcController::InitialState() const {

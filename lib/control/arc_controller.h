@@ -24,6 +24,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -37,7 +38,7 @@ class ArcController final : public Controller {
   // κ, k1, k2 and ε are the controller's gains ρ = [κ, k1, k2, ε] (what a tuner changes); the
   // values here are their configured defaults. α̂(0) and P are fixed design choices.
   struct Options {
-    Eigen::MatrixXd P;      // h × h, symmetric positive definite; empty means identity
+    std::vector<double> P;  // h × h row-major, symmetric positive definite; empty means identity
     double kappa = 5.0;     // κ > 0
     double k1 = 1.0;        // adaptation gain > 0
     double k2 = 0.1;        // leakage > 0
@@ -51,6 +52,22 @@ class ArcController final : public Controller {
     bool tune_P = false;
     // Names the field, the value and the bound; `h` is the number of constraints.
     bool IsValid(int h, std::string* error) const;
+    // Everything but P's size against h (what a config can check before the task is built).
+    bool IsValid(std::string* error) const;
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("P", &P, "P (h × h, row-major, symmetric positive definite); [] = I");
+      v.Field("kappa", &kappa, "κ > 0 (gain)");
+      v.Field("k1", &k1, "adaptation gain k1 > 0 (gain)");
+      v.Field("k2", &k2, "leakage k2 > 0 (gain)");
+      v.Field("alpha0", &alpha0, "α̂(0) > 0 (fixed)");
+      v.Field("epsilon", &epsilon,
+              "boundary layer ε > 0 (gain; ≤ 0.01 is unstable when sampled at T = 1e-3)");
+      v.Field("box_factor", &box_factor,
+              "default tuning box of each gain: [value / f, value × f], f > 1");
+      v.Field("tune_P", &tune_P,
+              "also tune P's diagonal: gains p_1 … p_h (P then diagonal, its diagonal the default)");
+    }
   };
 
   // Throws std::invalid_argument when the options are invalid for h constraints.
@@ -64,6 +81,8 @@ class ArcController final : public Controller {
   ControllerStateVector InitialState() const override;
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
+  // kArc over uk()'s model with P(): the experiment's fused loop writes this law out.
+  std::optional<ControlLawDescription> law_description() const override;
   const Options& options() const { return options_; }
   const UdwadiaKalaba& uk() const { return uk_; }  // the nominal model and its options
   const BoundedMatrix<kMaxConstraints, kMaxConstraints>& P() const { return P_; }  // h × h

@@ -5,6 +5,7 @@
 // adaptive gain α̂, ...) are passed in, so one object serves many experiments in parallel.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,8 @@
 #include "lib/model/constraint.h"
 
 namespace tunebench {
+
+class MechanicalSystem;
 
 // Everything a controller may read at one evaluation. References are valid for the call only.
 struct ControllerInput {
@@ -47,6 +50,24 @@ struct GainSpec {
   bool log_scale = true;    // tuners search log ρ (the box then needs lower > 0)
 };
 
+// A Udwadia–Kalaba law (docs/controller.md, docs/arc.md), for an experiment loop that writes the
+// law out instead of calling Compute(): what it is and the constants it reads besides ρ and the
+// measurements.
+struct ControlLawDescription {
+  enum class Kind {
+    kRobust,   // τ = μ1 + K w, w_j = kP_j (r_j − β1_j) + kD_j (ṙ_j − β2_j); (kP_1, kD_1) = (ρ_0, ρ_1)
+    kNominal,  // τ = μ1, w = 0
+    kArc,      // Chen's ARC, ρ = [κ, k1, k2, ε] or, with tune_P, [κ, k1, k2, ε, p_1, …, p_h]
+  };
+  Kind kind = Kind::kNominal;
+  // The nominal model M̄, Q̄ and B come from; it lives as long as the controller.
+  const MechanicalSystem* model = nullptr;
+  double rank_tolerance = 0.0;  // UdwadiaKalaba::Options::rank_tolerance of μ1 and K
+  // kArc: v = Aᵀ P β with this P (h × h), or with P = diag(p_1, …, p_h) from ρ when tune_P.
+  BoundedMatrix<kMaxConstraints, kMaxConstraints> P;
+  bool tune_P = false;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -70,6 +91,12 @@ class Controller {
   // breaks down (rank loss, Assumption 2); never throws on the hot path.
   virtual bool Compute(const ControllerInput& input, ControllerOutput* output,
                        std::string* error) const = 0;
+
+  // What the experiment's fused loop (lib/sim/fused_two_link.h) needs to write this law out,
+  // declared only when Compute() is exactly the described law, operation by operation. The
+  // default, nothing, means "call Compute()"; a controller that wraps another and changes its
+  // law must not forward the description.
+  virtual std::optional<ControlLawDescription> law_description() const { return std::nullopt; }
 };
 
 }  // namespace tunebench

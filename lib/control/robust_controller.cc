@@ -1,6 +1,10 @@
 #include "lib/control/robust_controller.h"
 
 #include <stdexcept>
+#include <type_traits>
+
+#include <cmath>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -19,6 +23,35 @@ RobustController::RobustController(std::shared_ptr<const MechanicalSystem> syste
         gains_.num_constraints));
   }
 }
+
+bool RobustController::Options::IsValid(std::string* error) const {
+  for (const auto& [key, v] : {std::pair{"kp", kp}, std::pair{"kd", kd}}) {
+    if (!(std::isfinite(v) && v > 0)) {
+      *error = fmt::format("{} = {} is invalid: expected a finite number > 0", key, v);
+      return false;
+    }
+  }
+  return true;
+}
+
+namespace {
+
+RobustController::Gains GainsOf(const RobustController::Options& o, int num_constraints) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  RobustController::Gains g;
+  g.layout = o.layout;
+  g.num_constraints = num_constraints;
+  g.kp = o.kp;
+  g.kd = o.kd;
+  return g;
+}
+
+}  // namespace
+
+RobustController::RobustController(std::shared_ptr<const MechanicalSystem> system,
+                                   const Options& options, int num_constraints)
+    : RobustController(std::move(system), GainsOf(options, num_constraints)) {}
 
 std::vector<GainSpec> RobustController::gain_specs() const {
   const Gains& g = gains_;
@@ -73,6 +106,28 @@ bool RobustController::Compute(const ControllerInput& in, ControllerOutput* out,
   }
   out->state_derivative.resize(0);
   return true;
+}
+
+// A subclass would inherit law_description() while it could change Compute, and the fused loop
+// would then run the wrong law.
+static_assert(std::is_final_v<RobustController> && std::is_final_v<NominalController>,
+              "the robust and nominal controllers describe their laws to the fused loop: keep "
+              "them final");
+
+std::optional<ControlLawDescription> RobustController::law_description() const {
+  ControlLawDescription law;
+  law.kind = ControlLawDescription::Kind::kRobust;
+  law.model = &uk_.system();
+  law.rank_tolerance = uk_.options().rank_tolerance;
+  return law;
+}
+
+std::optional<ControlLawDescription> NominalController::law_description() const {
+  ControlLawDescription law;
+  law.kind = ControlLawDescription::Kind::kNominal;
+  law.model = &uk_.system();
+  law.rank_tolerance = uk_.options().rank_tolerance;
+  return law;
 }
 
 bool NominalController::Compute(const ControllerInput& in, ControllerOutput* out,

@@ -32,6 +32,26 @@ class RobustController final : public Controller {
     double kd_start_lower = 0.05, kd_start_upper = 0.2;
   };
 
+  // What a config sets ([controller.robust]): the layout and the configured gain values.
+  struct Options {
+    Layout layout = Layout::kShared;
+    double kp = 40.0;  // every constraint's kp_j when not tuned [1/s²]
+    double kd = 0.1;   // every constraint's kd_j [1/s]
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("kp", &kp, "kP > 0, every constraint's kp_j [1/s²]");
+      v.Field("kd", &kd, "kD > 0, every constraint's kd_j [1/s]");
+      v.Choice("layout", &layout,
+               {{"shared", Layout::kShared}, {"per_constraint", Layout::kPerConstraint}},
+               "\"shared\" (ρ = [kp, kd], the paper's) or \"per_constraint\" (ρ = [kp_1, kd_1, "
+               "…, kp_h, kd_h])");
+    }
+    bool IsValid(std::string* error) const;  // finite kp, kd > 0
+  };
+
+  // The configured controller for h constraints (throws std::invalid_argument when invalid).
+  RobustController(std::shared_ptr<const MechanicalSystem> system, const Options& options,
+                   int num_constraints);
   explicit RobustController(std::shared_ptr<const MechanicalSystem> system,
                             const UdwadiaKalaba::Options& options = {})
       : RobustController(std::move(system), Gains{}, options) {}
@@ -46,6 +66,8 @@ class RobustController final : public Controller {
   }
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
+  // kRobust over uk()'s model: the experiment's fused loop writes this law out.
+  std::optional<ControlLawDescription> law_description() const override;
   const Gains& gains() const { return gains_; }
   const UdwadiaKalaba& uk() const { return uk_; }  // the nominal model and its options
 
@@ -68,6 +90,8 @@ class NominalController final : public Controller {
   int num_gains() const override { return 0; }
   bool Compute(const ControllerInput& input, ControllerOutput* output,
                std::string* error) const override;
+  // kNominal over uk()'s model: the experiment's fused loop writes this law out.
+  std::optional<ControlLawDescription> law_description() const override;
   const UdwadiaKalaba& uk() const { return uk_; }
 
  private:

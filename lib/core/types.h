@@ -14,7 +14,9 @@ inline constexpr int kMaxInputs = 6;            // m: actuator inputs τ
 inline constexpr int kMaxConstraints = 6;       // h: holonomic constraints f(q,t) = 0
 inline constexpr int kMaxParameters = 8;        // physical parameters (masses, ...)
 inline constexpr int kMaxControllerStates = 4;  // controller state (ARC's adaptive gain α̂, ...)
-inline constexpr int kMaxGains = 8;             // tunable gains ρ
+inline constexpr int kMaxGains = 12;            // tunable gains ρ
+// The robust controller with per-constraint gains tunes a PD pair per constraint.
+static_assert(kMaxGains >= 2 * kMaxConstraints, "kMaxGains must hold a PD pair per constraint");
 
 template <int kMax>
 using BoundedVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMax, 1>;

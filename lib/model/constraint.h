@@ -6,6 +6,7 @@
 // The constraint-following errors are β1 = f (0th order) and β2 = A q̇ − c (1st order).
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "lib/core/types.h"
@@ -34,6 +35,13 @@ class Constraint {
                         ConstraintValues* out) const = 0;
   // The constraint's own period [s], or 0 when it is time-invariant.
   virtual double period() const { return 0.0; }
+
+  // What the experiment's fused loop (lib/sim/fused_two_link.h) needs to write this constraint
+  // out: the constant A (h × n) of f(q, t) = A q, declared only when Evaluate gives exactly
+  // f = A q, this A, c = 0 and b = 0. The fused loop writes θ1 + θ2 = 0 (A = [1 1]) out. The
+  // default, nothing, means "call Evaluate"; a constraint that wraps another and changes it must
+  // not forward its form.
+  virtual std::optional<ConstraintJacobian> linear_form() const { return std::nullopt; }
 };
 
 }  // namespace tunebench

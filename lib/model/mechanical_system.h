@@ -5,12 +5,22 @@
 // integrates) and the *nominal* dynamics (p = nominal_parameters(), what a controller knows).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "lib/core/types.h"
 
 namespace tunebench {
+
+// A planar arm of two rotational joints with a point mass at the tip of each link, angles from
+// the horizontal, q = [θ1, θ2], p = [m1, m2], B = I (docs/model.md#two-link-manipulator): all its
+// M and Q depend on besides q, q̇ and p.
+struct PlanarTwoLinkArm {
+  double l1 = 0.0, l2 = 0.0;                  // link lengths [m]
+  double g = 0.0;                             // gravitational acceleration [m/s²]
+  double m1_nominal = 0.0, m2_nominal = 0.0;  // nominal_parameters() [kg]
+};
 
 class MechanicalSystem {
  public:
@@ -34,6 +44,12 @@ class MechanicalSystem {
   virtual void Actuation(double t, const PositionVector& q, InputMatrix* B) const = 0;
   // True when B depends on neither q nor t (lets callers factor B⁺ once).
   virtual bool actuation_is_constant() const { return false; }
+
+  // What the experiment's fused loop (lib/sim/fused_two_link.h) needs to write this system out:
+  // the arm, declared only when Dynamics and Actuation are, bit for bit, TwoLinkManipulator's for
+  // these values. The default, nothing, keeps a system on the general loop; a system that wraps
+  // another and changes its dynamics must not forward its arm.
+  virtual std::optional<PlanarTwoLinkArm> planar_two_link_arm() const { return std::nullopt; }
 };
 
 }  // namespace tunebench

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -19,15 +20,33 @@ void LinkTwoHorizontalConstraint::Evaluate(double /*t*/, const PositionVector& q
   out->b = ConstraintVector::Zero(1);
 }
 
-SwingingLinkConstraint::SwingingLinkConstraint(double amplitude, double frequency)
-    : amplitude_(amplitude), frequency_(frequency) {
+// A subclass would inherit linear_form() while it could change Evaluate.
+static_assert(std::is_final_v<LinkTwoHorizontalConstraint>,
+              "LinkTwoHorizontalConstraint declares its linear form to the fused loop: keep it final");
+
+std::optional<ConstraintJacobian> LinkTwoHorizontalConstraint::linear_form() const {
+  ConstraintJacobian A(1, 2);
+  A << 1.0, 1.0;
+  return A;
+}
+
+bool SwingingLinkConstraint::Options::IsValid(std::string* error) const {
   if (!std::isfinite(amplitude)) {
-    throw std::invalid_argument(fmt::format(
-        "swinging_link amplitude = {} is invalid: expected a finite number", amplitude));
+    *error = fmt::format("amplitude = {} is invalid: expected a finite number", amplitude);
+    return false;
   }
   if (!(std::isfinite(frequency) && frequency > 0)) {
-    throw std::invalid_argument(fmt::format(
-        "swinging_link frequency = {} is invalid: expected a finite number > 0", frequency));
+    *error = fmt::format("frequency = {} is invalid: expected a finite number > 0", frequency);
+    return false;
+  }
+  return true;
+}
+
+SwingingLinkConstraint::SwingingLinkConstraint(double amplitude, double frequency)
+    : amplitude_(amplitude), frequency_(frequency) {
+  std::string error;
+  if (!Options{amplitude, frequency}.IsValid(&error)) {
+    throw std::invalid_argument("swinging_link " + error);
   }
 }
 

@@ -13,6 +13,8 @@ class LinkTwoHorizontalConstraint final : public Constraint {
   int num_positions() const override { return 2; }
   void Evaluate(double t, const PositionVector& q, const PositionVector& qdot,
                 ConstraintValues* out) const override;
+  // A = [1 1]: the experiment's fused loop writes this constraint out.
+  std::optional<ConstraintJacobian> linear_form() const override;
 };
 
 // θ1 − a sin(ω t) = 0 together with θ1 + θ2 = 0 (h = 2): link 1 follows a sinusoid while link 2
@@ -20,7 +22,18 @@ class LinkTwoHorizontalConstraint final : public Constraint {
 // A = [[1, 0], [1, 1]], c = [a ω cos(ω t), 0], b = [−a ω² sin(ω t), 0].
 class SwingingLinkConstraint final : public Constraint {
  public:
+  struct Options {
+    double amplitude = 0.5;  // a [rad]
+    double frequency = 0.5;  // ω [rad/s]
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("amplitude", &amplitude, "a of θ1 = a sin(ω t) [rad]");
+      v.Field("frequency", &frequency, "ω > 0 [rad/s]");
+    }
+    bool IsValid(std::string* error) const;  // finite amplitude, finite frequency > 0
+  };
   explicit SwingingLinkConstraint(double amplitude = 0.5, double frequency = 0.5);
+  explicit SwingingLinkConstraint(const Options& o) : SwingingLinkConstraint(o.amplitude, o.frequency) {}
   std::string name() const override { return "swinging_link"; }
   int num_constraints() const override { return 2; }
   int num_positions() const override { return 2; }

@@ -4,6 +4,7 @@
 #include <bit>
 #include <cstdint>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -12,7 +13,7 @@ namespace tunebench {
 bool TwoLinkManipulator::Options::IsValid(std::string* error) const {
   auto positive = [&](const char* field, double v) {
     if (std::isfinite(v) && v > 0) return true;
-    *error = fmt::format("two_link.{} = {} is invalid: expected a finite number > 0", field, v);
+    *error = fmt::format("{} = {} is invalid: expected a finite number > 0", field, v);
     return false;
   };
   return positive("l1", l1) && positive("l2", l2) && positive("g", g) &&
@@ -27,6 +28,16 @@ TwoLinkManipulator::TwoLinkManipulator(const Options& options)
       two_l1_l2_(2.0 * options.l1 * options.l2) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+// A subclass would inherit planar_two_link_arm() while it could change Dynamics, and the fused
+// loop would then integrate the wrong plant.
+static_assert(std::is_final_v<TwoLinkManipulator>,
+              "TwoLinkManipulator declares its arm to the fused loop: keep it final");
+
+std::optional<PlanarTwoLinkArm> TwoLinkManipulator::planar_two_link_arm() const {
+  return PlanarTwoLinkArm{options_.l1, options_.l2, options_.g, options_.m1_nominal,
+                          options_.m2_nominal};
 }
 
 ParameterVector TwoLinkManipulator::nominal_parameters() const {

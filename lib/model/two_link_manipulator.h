@@ -20,6 +20,14 @@ class TwoLinkManipulator final : public MechanicalSystem {
     double m2_nominal = 0.5; // nominal tip mass of link 2 [kg]
     // Empty when valid; otherwise names the field, the value and the bound.
     bool IsValid(std::string* error) const;
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("l1", &l1, "length of link 1 [m]");
+      v.Field("l2", &l2, "length of link 2 [m]");
+      v.Field("g", &g, "gravitational acceleration [m/s²]");
+      v.Field("m1", &m1_nominal, "nominal tip mass of link 1 [kg]");
+      v.Field("m2", &m2_nominal, "nominal tip mass of link 2 [kg]");
+    }
   };
 
   TwoLinkManipulator() : TwoLinkManipulator(Options{}) {}
@@ -37,6 +45,8 @@ class TwoLinkManipulator final : public MechanicalSystem {
                 const ParameterVector& p, MassMatrix* M, PositionVector* Q) const override;
   void Actuation(double t, const PositionVector& q, InputMatrix* B) const override;
   bool actuation_is_constant() const override { return true; }
+  // The arm of options(): the experiment's fused loop writes this system out.
+  std::optional<PlanarTwoLinkArm> planar_two_link_arm() const override;
 
   const Options& options() const { return options_; }
 

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "lib/core/random.h"
 
@@ -20,6 +21,50 @@ SinusoidalUncertainty::SinusoidalUncertainty(std::vector<Term> terms) : terms_(s
                       i));
     }
   }
+}
+
+namespace {
+
+bool AllFinite(const char* key, const std::vector<double>& v, double lowest, std::string* error) {
+  for (double x : v) {
+    if (!(std::isfinite(x) && x >= lowest)) {
+      *error = fmt::format("{} = [{}] is invalid: expected finite numbers{}", key,
+                           fmt::join(v, ", "), lowest > -HUGE_VAL ? " >= 0" : "");
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+bool SinusoidalUncertainty::Options::IsValid(std::string* error) const {
+  if (sin_amplitude.size() != frequency.size() || cos_amplitude.size() != frequency.size()) {
+    *error = fmt::format(
+        "sin_amplitude, cos_amplitude and frequency have {}, {} and {} entries: expected one "
+        "length, one entry per parameter",
+        sin_amplitude.size(), cos_amplitude.size(), frequency.size());
+    return false;
+  }
+  return AllFinite("sin_amplitude", sin_amplitude, -HUGE_VAL, error) &&
+         AllFinite("cos_amplitude", cos_amplitude, -HUGE_VAL, error) &&
+         AllFinite("frequency", frequency, -HUGE_VAL, error);
+}
+
+std::vector<SinusoidalUncertainty::Term> SinusoidalUncertainty::Options::terms() const {
+  std::vector<Term> out;
+  for (std::size_t i = 0; i < frequency.size(); ++i) {
+    out.push_back({sin_amplitude[i], cos_amplitude[i], frequency[i]});
+  }
+  return out;
+}
+
+bool ConstantOffsetUncertainty::Options::IsValid(std::string* error) const {
+  return AllFinite("offsets", offsets, -HUGE_VAL, error);
+}
+
+bool RandomOffsetOptions::IsValid(std::string* error) const {
+  return AllFinite("bounds", bounds, 0.0, error);
 }
 
 std::shared_ptr<SinusoidalUncertainty> SinusoidalUncertainty::Paper() {

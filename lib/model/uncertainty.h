@@ -42,6 +42,20 @@ class SinusoidalUncertainty final : public UncertaintyModel {
     double cos_amplitude = 0.0;  // b_i
     double frequency = 0.0;      // ω_i [rad/s]
   };
+  // The config's form: one list per coefficient, one entry per parameter.
+  struct Options {
+    std::vector<double> sin_amplitude, cos_amplitude, frequency;
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("sin_amplitude", &sin_amplitude,
+              "a_i: Δp_i = a_i sin(ω_i t) + b_i cos(ω_i t), one per parameter");
+      v.Field("cos_amplitude", &cos_amplitude, "b_i, one per parameter");
+      v.Field("frequency", &frequency, "ω_i [rad/s], one per parameter");
+    }
+    // The three lists finite and of one length.
+    bool IsValid(std::string* error) const;
+    std::vector<Term> terms() const;
+  };
   explicit SinusoidalUncertainty(std::vector<Term> terms);
   static std::shared_ptr<SinusoidalUncertainty> Paper();
 
@@ -58,6 +72,14 @@ class SinusoidalUncertainty final : public UncertaintyModel {
 // p = p̄ + Δ with a constant Δ.
 class ConstantOffsetUncertainty final : public UncertaintyModel {
  public:
+  struct Options {
+    std::vector<double> offsets;
+    template <class Visitor>
+    void VisitFields(Visitor& v) {
+      v.Field("offsets", &offsets, "Δp_i, one per parameter");
+    }
+    bool IsValid(std::string* error) const;  // finite offsets
+  };
   explicit ConstantOffsetUncertainty(std::vector<double> offsets);
   std::string name() const override { return "constant"; }
   void TrueParameters(double t, const ParameterVector& nominal,
@@ -67,6 +89,18 @@ class ConstantOffsetUncertainty final : public UncertaintyModel {
 
  private:
   std::vector<double> offsets_;
+};
+
+// Constant offsets drawn once, uniformly in [−bounds_i, bounds_i] (MakeRandomOffsetUncertainty).
+struct RandomOffsetOptions {
+  std::vector<double> bounds;
+  std::uint64_t seed = 0;
+  template <class Visitor>
+  void VisitFields(Visitor& v) {
+    v.Field("bounds", &bounds, "Δp_i uniform in [−bounds_i, bounds_i], one per parameter");
+    v.Field("seed", &seed, "seed of the one draw");
+  }
+  bool IsValid(std::string* error) const;  // finite bounds >= 0
 };
 
 // Constant offsets drawn once, uniformly in [−bound_i, bound_i], from stream 0 of `seed`.

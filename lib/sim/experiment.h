@@ -6,7 +6,8 @@
 //   e.Run({.gains = rho}, &trace);            // trace.status says how it ended
 //
 // An Experiment is immutable and thread-safe: Run() may be called concurrently. All odeint
-// details live in experiment.cc.
+// details live in experiment.cc (the general loop); the fused two-link loop is in
+// fused_two_link.cc.
 #pragma once
 
 #include <cstdint>
@@ -45,10 +46,11 @@ struct SimulationOptions {
   double relative_tolerance = 1e-10;               // dopri5 only
   double velocity_bound = 1e3;                     // |q̇_i| > bound ends the run as diverged
   NoiseOptions noise;
-  // Digital RK4 runs of the shipped two-link manipulator take a fused loop (one set of
-  // trigonometric values per stage shared by plant and controller, the robust, nominal and ARC
-  // laws for θ1 + θ2 = 0 written out) whose results are bit-identical to the general loop
-  // (tests/performance_paths_test.cc). false forces the general loop (tests, benchmarks).
+  // Digital RK4 runs of a system that declares a planar two-link arm (the shipped manipulator)
+  // take a fused loop (one set of trigonometric values per stage shared by plant and controller,
+  // the robust, nominal and ARC laws for θ1 + θ2 = 0 written out) whose results are
+  // bit-identical to the general loop (tests/performance_paths_test.cc). false forces the general
+  // loop (tests, benchmarks).
   bool fused_loop = true;
   // Returns false and sets *error naming the field, the value and what was expected.
   bool IsValid(std::string* error) const;
@@ -67,12 +69,13 @@ struct ExperimentInput {
   TraceRecording recording = TraceRecording::kFull;
 };
 
-class TrueParameterTable;  // experiment.cc
-struct FusedPlan;          // experiment.cc
+class TrueParameterTable;  // experiment_internal.h
+class FusedTwoLinkLoop;    // fused_two_link.h
 
 class Experiment {
  public:
-  // Throws std::invalid_argument when the scenario, controller or options are invalid.
+  // Throws std::invalid_argument when the scenario, controller or options are invalid (a
+  // controller with more than kMaxGains gains or kMaxControllerStates states is).
   Experiment(Scenario scenario, std::shared_ptr<const Controller> controller,
              SimulationOptions options);
 
@@ -89,19 +92,13 @@ class Experiment {
   int num_constraints() const { return scenario_.constraint->num_constraints(); }
 
  private:
-  // The general loop, for an integrator state of kSize doubles (instantiated in experiment.cc).
-  template <int kSize>
-  void RunWithStateSize(const ExperimentInput& input, Trace* trace) const;
-  // The fused loop of the two-link manipulator (experiment.cc), for one of its laws.
-  template <class Law>
-  void RunFused(const Law& law, const ExperimentInput& input, Trace* trace) const;
-
   Scenario scenario_;
   std::shared_ptr<const Controller> controller_;
   SimulationOptions options_;
   int num_samples_ = 0;
   std::shared_ptr<const TrueParameterTable> parameter_table_;  // RK4's stage times, or null
-  std::shared_ptr<const FusedPlan> fused_;  // what the fused loop needs, or null (general loop)
+  // Chosen once from what the components declare; null runs the general loop.
+  std::shared_ptr<const FusedTwoLinkLoop> fused_loop_;
 };
 
 }  // namespace tunebench
