@@ -41,7 +41,7 @@
 #include <fmt/format.h>
 
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "experiments/suite/problems.h"
 #include "lib/control/arc_controller.h"
 #include "lib/control/robust_controller.h"

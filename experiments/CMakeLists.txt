@@ -22,7 +22,7 @@ add_library(tunebench_experiments
   suite/truth.cc
   suite/reference.cc
   ${CMAKE_CURRENT_BINARY_DIR}/generated/shipped_reference.cc
-  studies/landscape.cc
+  suite/landscape.cc
   studies/reproduce.cc
   studies/verdict.cc
   sweep/sweep.cc

@@ -2,6 +2,7 @@
 add_library(tunebench_lib
   core/random.cc
   components/components.cc
+  components/serial_arms.cc
   model/two_link_manipulator.cc
   model/two_link_constraints.cc
   model/uncertainty.cc

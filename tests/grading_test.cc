@@ -367,16 +367,26 @@ TEST(GradingTest, EveryTunerTableReachesSuiteInstances) {
 TEST(SuiteInstancesTest, OptimaAreInteriorInEveryProblem) {
   for (const BenchmarkProblem& p : BenchmarkProblems()) {
     if (p.base != p.name) continue;
+    // Instances 1–15 are shipped for the two-link problems, 1–5 (the default suite's) for the
+    // serial arms, whose campaigns cost ~40× more per experiment.
     std::vector<int> interior(static_cast<std::size_t>(p.dimension), 0);
+    int shipped = 0;
     for (int i = 1; i <= 15; ++i) {
       const InstanceReference* r = ShippedReference(p.name, i);
-      ASSERT_NE(r, nullptr);
+      if (r == nullptr) continue;
+      ++shipped;
       const StudySetup s = BuildSetup(InstanceConfig(p, i));
       const std::vector<double> pos = r->Positions(s.gains.box);
       for (std::size_t k = 0; k < pos.size(); ++k) interior[k] += (pos[k] >= 0.05 && pos[k] <= 0.95) ? 1 : 0;
     }
+    if (shipped == 0) {
+      std::cout << p.name << ": no shipped reference; graded on a local campaign (not checked here)\n";
+      continue;
+    }
+    EXPECT_GE(shipped, 5) << p.name;
     for (std::size_t k = 0; k < interior.size(); ++k) {
-      EXPECT_GE(interior[k], 12) << p.name << " gain " << k << " is interior in " << interior[k] << " of 15";
+      EXPECT_GE(5 * interior[k], 4 * shipped)
+          << p.name << " gain " << k << " is interior in " << interior[k] << " of " << shipped;
     }
   }
 }

@@ -12,7 +12,7 @@
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/uncertainty.h"
 #include "lib/sim/experiment.h"

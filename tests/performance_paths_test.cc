@@ -38,7 +38,7 @@
 
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "experiments/suite/truth.h"
 #include "experiments/setup/setup.h"
 #include "tuners/registry.h"

@@ -51,6 +51,14 @@ bool Tuner::ReportIteration(const TuneOptions& options, const IterationInfo& inf
   return stop;
 }
 
+bool Tuner::StopIfAsked(const TuneOptions& options, const IterationInfo& info,
+                        TuneSummary* summary, std::string_view unit, int index) {
+  if (!ReportIteration(options, info, summary)) return false;
+  summary->reason = StopReason::kCallback;
+  summary->message = fmt::format("a callback stopped the run at {} {}", unit, index);
+  return true;
+}
+
 bool Tuner::Accepts(const GainBox& /*box*/, std::string* /*error*/) const { return true; }
 
 TuneSummary Tuner::Tune(Problem& problem, const GainVector& rho0, const TuneOptions& given) {

@@ -9,6 +9,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "tuners/problem.h"
@@ -97,6 +98,11 @@ class Tuner {
   // Reports an iteration to the summary and the callbacks; true when a callback asked to stop.
   static bool ReportIteration(const TuneOptions& options, const IterationInfo& info,
                               TuneSummary* summary);
+  // ReportIteration, and when a callback asked to stop, also the summary's reason (kCallback)
+  // and message, "a callback stopped the run at <unit> <index>" (say, "sample 12"): every tuner
+  // words this stop the same way. True when the run must stop.
+  static bool StopIfAsked(const TuneOptions& options, const IterationInfo& info,
+                          TuneSummary* summary, std::string_view unit, int index);
 };
 
 }  // namespace tunebench

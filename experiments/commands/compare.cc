@@ -14,7 +14,7 @@
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "experiments/suite/problems.h"
 #include "experiments/suite/reference.h"
 #include "experiments/suite/truth.h"

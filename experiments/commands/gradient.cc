@@ -9,7 +9,7 @@
 #include "experiments/commands/commands.h"
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "tuners/ift/ift_gradient.h"
 #include "tuners/ift/ift_tuner.h"
 #include "lib/control/robust_controller.h"

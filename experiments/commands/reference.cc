@@ -1,5 +1,6 @@
 // `tunebench reference build | fold | show`: the suite's certified references
 // (experiments/suite/reference.h) — made, extended by points that beat them, listed.
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <iostream>
@@ -125,7 +126,8 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
   cmd->add_option("--version", *version, "the new reference version, e.g. v2")->required();
   cmd->add_option("--out", *out, "the reference file to write")->required();
   cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance (number and "
-                                   "key) still matches are kept, not recomputed");
+                                   "key) still matches are kept, not recomputed, and its entries of "
+                                   "other problems or instances are carried over");
   cmd->add_flag("--rekey", *rekey, "with --keep: also keep an entry of the same problem and instance "
                                    "under another key when every J it stores reproduces bit for bit "
                                    "(the key's form changed, the instance did not); it gets the new key");
@@ -185,6 +187,13 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
     if (bad > 0) {
       throw ConfigError(fmt::format("reference build: {} of {} instances failed (listed above); {} was not written",
                                     bad, jobs.size(), *out));
+    }
+    // The kept file's other entries carry over: a build of new problems extends the reference.
+    for (const InstanceReference& r : kept) {
+      const bool built = std::any_of(jobs.begin(), jobs.end(), [&](const BuildJob& j) {
+        return j.problem == r.problem && j.instance == r.instance;
+      });
+      if (!built) entries.push_back(r);
     }
     WriteFileAtomically(*out, ReferenceFileText(*version, entries, *campaign));
     std::cout << fmt::format("wrote {} ({} entries, version {}); ship it as "

@@ -25,7 +25,7 @@
 #include "experiments/setup/threads.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "experiments/suite/problems.h"
 #include "experiments/setup/setup.h"
 #include "tuners/registry.h"

@@ -50,12 +50,15 @@ IftRun RunIft(const StudySetup& setup, double a, int p, int iterations) {
 }
 
 // How far an 8-iteration run is from the paper's reported end point: mean squared relative
-// error of (ΔkP, ΔkD, J) at iteration 8.
+// error of (ΔkP, ΔkD, J) at iteration 8. The run's steps are from its own ρ0 (the configured
+// one), the paper's from the paper's ρ0.
 double PaperMismatch(const TuneSummary& s) {
   if (s.trace.size() < 9) return std::numeric_limits<double>::infinity();
   const IterationInfo& it = s.trace[8];
-  const double e1 = (it.rho[0] - 40.0 - (kPaperKp8 - 40.0)) / (kPaperKp8 - 40.0);
-  const double e2 = (it.rho[1] - 0.1 - (kPaperKd8 - 0.1)) / (kPaperKd8 - 0.1);
+  const GainVector& rho0 = s.trace[0].rho;
+  const double paper_dkp = kPaperKp8 - PaperClaims::kKp0, paper_dkd = kPaperKd8 - PaperClaims::kKd0;
+  const double e1 = (it.rho[0] - rho0[0] - paper_dkp) / paper_dkp;
+  const double e2 = (it.rho[1] - rho0[1] - paper_dkd) / paper_dkd;
   const double e3 = (it.J - kPaperJ8) / kPaperJ8;
   return (e1 * e1 + e2 * e2 + e3 * e3) / 3.0;
 }

@@ -9,7 +9,7 @@
 #include "experiments/config/config.h"
 #include "experiments/setup/setup.h"
 #include "experiments/studies/compare_controllers.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 #include "experiments/suite/truth.h"
 
 namespace tunebench {

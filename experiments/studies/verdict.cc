@@ -63,10 +63,10 @@ std::string ReproductionClaimsMarkdown(const ReproductionClaimInputs& in) {
                    Judge(in.J8, P::kJ8, P::kJTol).text)
     << fmt::format("| ΔkP after 8 | 40 → 40.32 (+0.32) | {:.4f} → {:.4f} ({:+.4f}) | {} |\n", in.kp0,
                    in.kp8, in.kp8 - in.kp0,
-                   Judge(in.kp8 - in.kp0, P::kKp8 - 40.0, P::kDelta8Tol).text)
+                   Judge(in.kp8 - in.kp0, P::kKp8 - P::kKp0, P::kDelta8Tol).text)
     << fmt::format("| ΔkD after 8 | 0.1 → 1.2 (+1.1) | {:.4f} → {:.4f} ({:+.4f}) | {} |\n", in.kd0,
                    in.kd8, in.kd8 - in.kd0,
-                   Judge(in.kd8 - in.kd0, P::kKd8 - 0.1, P::kDelta8Tol).text)
+                   Judge(in.kd8 - in.kd0, P::kKd8 - P::kKd0, P::kDelta8Tol).text)
     << fmt::format("| kP from 8 to 50 | +0.04 | {:+.4f} | {} |\n", in.kp50 - in.kp8,
                    Judge(in.kp50 - in.kp8, P::kDeltaKp50, P::kDelta50Tol).text)
     << fmt::format("| kD from 8 to 50 | +0.1 | {:+.4f} | {} |\n", in.kd50 - in.kd8,

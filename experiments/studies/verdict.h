@@ -46,6 +46,7 @@ struct ReproductionClaimInputs {
 // The paper's numbers (docs/reproduction.md) and the tolerance each claim is judged with.
 struct PaperClaims {
   static constexpr double kJ0 = 2.52, kJ8 = 0.75;
+  static constexpr double kKp0 = 40, kKd0 = 0.1;     // the paper's ρ0
   static constexpr double kKp8 = 40.32, kKd8 = 1.2;  // from ρ0 = [40, 0.1]
   static constexpr double kDeltaKp50 = 0.04, kDeltaKd50 = 0.1;  // from iteration 8 to 50
 

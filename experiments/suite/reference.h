@@ -32,7 +32,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"  // ProgressCallback
+#include "experiments/suite/landscape.h"  // ProgressCallback, Landscape
 
 namespace tunebench {
 

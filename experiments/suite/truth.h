@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "experiments/setup/setup.h"
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 
 namespace tunebench {
 

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "lib/components/serial_arms.h"
 #include "lib/control/arc_controller.h"
 #include "lib/control/robust_controller.h"
 #include "lib/model/two_link_constraints.h"
@@ -33,6 +34,9 @@ SystemRegistry& Systems() {
         "two_link", [](const TwoLinkManipulator::Options& o) {
           return std::make_shared<const TwoLinkManipulator>(o);
         });
+    r->Add<UrdfArmOptions>(
+        "urdf", "a serial manipulator from URDF through Orocos KDL (docs/model.md)", "urdf",
+        [](const UrdfArmOptions& o) { return std::make_shared<const KdlManipulator>(o.Resolve()); });
     return r;
   }();
   return *registry;
@@ -51,6 +55,24 @@ ConstraintRegistry& Constraints() {
         "swinging_link",
         [](const SwingingLinkConstraint::Options& o, const std::shared_ptr<const MechanicalSystem>&) {
           return std::make_shared<const SwingingLinkConstraint>(o);
+        });
+    r->Add<JointTrajectoryTaskOptions>(
+        "joint_trajectory", "joints follow sinusoids q_j = offset_j + amplitude_j sin(ω_j t + φ_j)",
+        "joint_trajectory",
+        [](const JointTrajectoryTaskOptions& o, const std::shared_ptr<const MechanicalSystem>& system) {
+          return std::make_shared<const JointTrajectoryConstraint>(o.Resolve(system->position_names()));
+        });
+    r->Add<TaskPathOptions>(
+        "task_path", "the end effector follows an ellipse in task space (Udwadia–Kalaba with the task Jacobian)",
+        "task_path",
+        [](const TaskPathOptions& o, const std::shared_ptr<const MechanicalSystem>& system) {
+          auto arm = std::dynamic_pointer_cast<const KdlManipulator>(system);
+          if (arm == nullptr) {
+            throw std::invalid_argument(fmt::format(
+                "coordinates: a task-space path needs a system with kinematics (scenario.system = "
+                "\"urdf\"), not '{}'", system->name()));
+          }
+          return std::make_shared<const TaskSpacePathConstraint>(o.Resolve(std::move(arm)));
         });
     return r;
   }();

@@ -33,7 +33,7 @@ namespace {
 
 using Trig = TwoLinkManipulator::Trig;
 
-// What the loop runs, chosen from the components' declarations (PlanFusedLoop below).
+// What the loop runs, chosen from the components' declarations (MakeFusedTwoLinkLoop, PlanLaw).
 struct FusedPlan {
   enum class Law {
     kGeneric,  // constraint->Evaluate and controller->Compute, as in the general loop
@@ -342,8 +342,11 @@ struct FusedRk4 {
 
   // One classic RK4 step of T from t_k under the held τ, the masses at t_k, t_k + T/2, t_k + T
   // (`trig` is x's, shared with the law). The controller state z is held through the step
-  // (odeint adds zero derivatives), then advanced by forward Euler over T.
-  void Step(int k, const Trig& trig, const FusedSample& m, int nz, double* x, double* z) const {
+  // (odeint adds zero derivatives), then advanced by forward Euler over T. Always inlined into
+  // each law's loop: GCC calls it otherwise (four loops share it), and a call passes x and the
+  // stage values through memory, which makes the canonical experiment a third slower.
+  [[gnu::always_inline]] void Step(int k, const Trig& trig, const FusedSample& m, int nz,
+                                   double* x, double* z) const {
     const double* p0 = table.Slot(3L * k);
     const double* p_half = table.Slot(3L * k + 1);
     const double* p1 = table.Slot(3L * k + 2);
@@ -381,7 +384,8 @@ struct FusedRecorder {
         h(h),
         full(full) {}
 
-  void Record(int k, double t, const double* x, const FusedSample& m) const {
+  // Inlined into each law's loop for the reason FusedRk4::Step is.
+  [[gnu::always_inline]] void Record(int k, double t, const double* x, const FusedSample& m) const {
     tau[k] = m.tau[0];
     tau[N + k] = m.tau[1];
     for (int j = 0; j < h; ++j) {

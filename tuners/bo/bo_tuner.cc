@@ -379,6 +379,84 @@ double BayesianOptimizer::AcquisitionValue(double mu, double var, const Eigen::V
   return std::log(sd) + log_h;
 }
 
+// The acquisition on a set of candidates, computed where it can matter. A candidate's mean and
+// variance bound (PredictBatch) bound its acquisition from above (EI and −LCB both grow with
+// the variance); the exact variances, O(n²) each, are computed in bound order until no unsolved
+// candidate can be among the `needed` best — the polish starts and the incumbent of the polish
+// come out as if every candidate had been solved. Most are never solved once the data are many.
+struct BayesianOptimizer::CandidateSet {
+  CandidateSet(const BayesianOptimizer& bo, std::vector<Eigen::VectorXd> candidates)
+      : bo(bo), points(std::move(candidates)), count(points.size()) {
+    Eigen::MatrixXd C(bo.dim_, static_cast<Eigen::Index>(count));
+    for (std::size_t c = 0; c < count; ++c) C.col(static_cast<Eigen::Index>(c)) = points[c];
+    Eigen::VectorXd means, bounds;
+    bo.gp_.PredictBatch(C, &means, nullptr, &bounds);
+    bound.resize(count);
+    for (std::size_t c = 0; c < count; ++c) {
+      const auto i = static_cast<Eigen::Index>(c);
+      bound[c] = bo.AcquisitionValue(means[i], bounds[i], nullptr, nullptr, nullptr);
+    }
+    by_bound.resize(count);
+    std::iota(by_bound.begin(), by_bound.end(), std::size_t{0});
+    std::stable_sort(by_bound.begin(), by_bound.end(),
+                     [&](std::size_t a, std::size_t b) { return bound[a] > bound[b]; });
+    value.assign(count, kVeryLow);
+    solved.assign(count, 0);
+  }
+
+  // The exact acquisition of the next `how_many` candidates in bound order.
+  void Solve(std::size_t how_many) {
+    const std::size_t end = std::min(count, next_unsolved + how_many);
+    Eigen::MatrixXd S(bo.dim_, static_cast<Eigen::Index>(end - next_unsolved));
+    for (std::size_t k = next_unsolved; k < end; ++k) {
+      S.col(static_cast<Eigen::Index>(k - next_unsolved)) = points[by_bound[k]];
+    }
+    Eigen::VectorXd m, v;
+    bo.gp_.PredictBatch(S, &m, &v);
+    for (std::size_t k = next_unsolved; k < end; ++k) {
+      const auto i = static_cast<Eigen::Index>(k - next_unsolved);
+      value[by_bound[k]] = bo.AcquisitionValue(m[i], v[i], nullptr, nullptr, nullptr);
+      solved[by_bound[k]] = 1;
+    }
+    next_unsolved = end;
+  }
+
+  // Solves blocks until the `needed` best solved values beat every unsolved bound.
+  void SolveUntilBestKnown(std::size_t needed) {
+    std::vector<double> best_solved;
+    while (next_unsolved < count) {
+      Solve(kSolveBlock);
+      best_solved.clear();
+      for (std::size_t k = 0; k < next_unsolved; ++k) best_solved.push_back(value[by_bound[k]]);
+      std::sort(best_solved.begin(), best_solved.end(), std::greater<>());
+      if (next_unsolved < count && best_solved.size() >= needed &&
+          best_solved[needed - 1] > bound[by_bound[next_unsolved]]) {
+        break;
+      }
+    }
+  }
+
+  // The solved candidates by value (ties by index, as a sort of all of them would order them).
+  std::vector<std::size_t> SolvedOrder() const {
+    std::vector<std::size_t> order;
+    for (std::size_t c = 0; c < count; ++c) {
+      if (solved[c]) order.push_back(c);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return value[a] > value[b]; });
+    return order;
+  }
+
+  const BayesianOptimizer& bo;
+  const std::vector<Eigen::VectorXd> points;
+  const std::size_t count;
+  std::vector<double> bound;           // the acquisition's upper bound per candidate
+  std::vector<std::size_t> by_bound;   // candidates by bound, highest first
+  std::vector<double> value;           // the exact acquisition once solved
+  std::vector<char> solved;
+  std::size_t next_unsolved = 0;  // by_bound[0, next_unsolved) are solved
+};
+
 Eigen::VectorXd BayesianOptimizer::Propose() {
   int best_observed = -1;
   double best_J = std::numeric_limits<double>::infinity();
@@ -395,9 +473,32 @@ Eigen::VectorXd BayesianOptimizer::Propose() {
   }
   Fit();
   if (noisy_) best_observed = BestPosteriorIndex();
-  const Eigen::VectorXd& incumbent = U_[static_cast<std::size_t>(best_observed)];
 
-  // Candidates: uniform, plus perturbations of the incumbent at three scales.
+  CandidateSet candidates(*this, DrawCandidates(U_[static_cast<std::size_t>(best_observed)]));
+  const std::size_t needed = static_cast<std::size_t>(std::max(1, options_.acquisition_starts));
+  candidates.SolveUntilBestKnown(needed);
+  std::vector<std::size_t> order = candidates.SolvedOrder();
+  Eigen::VectorXd next = PolishBest(candidates, order);
+
+  // Noise-free, a repeat of an observed point teaches nothing: take the best candidate that is
+  // not one (EI is ~0 there anyway; this guards the nugget-sized leftovers).
+  if (!noisy_ && Observed(next)) {
+    if (candidates.next_unsolved < candidates.count) {  // the whole order is needed now
+      candidates.Solve(candidates.count - candidates.next_unsolved);
+      order = candidates.SolvedOrder();
+    }
+    for (std::size_t c : order) {
+      if (!Observed(candidates.points[c])) {
+        next = candidates.points[c];
+        break;
+      }
+    }
+  }
+  return next;
+}
+
+std::vector<Eigen::VectorXd> BayesianOptimizer::DrawCandidates(const Eigen::VectorXd& incumbent) {
+  // Uniform, plus perturbations of the incumbent at three scales.
   std::vector<Eigen::VectorXd> candidates;
   const int local = std::max(1, options_.candidates / 20);
   candidates.reserve(static_cast<std::size_t>(options_.candidates + 3 * local + 1));
@@ -416,195 +517,176 @@ Eigen::VectorXd BayesianOptimizer::Propose() {
       candidates.push_back(u);
     }
   }
-  Eigen::MatrixXd C(dim_, static_cast<Eigen::Index>(candidates.size()));
-  for (std::size_t c = 0; c < candidates.size(); ++c) {
-    C.col(static_cast<Eigen::Index>(c)) = candidates[c];
-  }
-  // The acquisition where it can matter. A candidate's mean and variance bound (PredictBatch)
-  // bound its acquisition from above (EI and −LCB both grow with the variance); the exact
-  // variances, O(n²) each, are computed in bound order until no unsolved candidate can be
-  // among the `needed` best — the polish starts and the incumbent of the polish come out as if
-  // every candidate had been solved. Most are never solved once the data are many.
-  Eigen::VectorXd means, bounds;
-  gp_.PredictBatch(C, &means, nullptr, &bounds);
-  const std::size_t count = candidates.size();
-  std::vector<double> bound(count);
-  for (std::size_t c = 0; c < count; ++c) {
-    const auto i = static_cast<Eigen::Index>(c);
-    bound[c] = AcquisitionValue(means[i], bounds[i], nullptr, nullptr, nullptr);
-  }
-  std::vector<std::size_t> by_bound(count);
-  std::iota(by_bound.begin(), by_bound.end(), std::size_t{0});
-  std::stable_sort(by_bound.begin(), by_bound.end(),
-                   [&](std::size_t a, std::size_t b) { return bound[a] > bound[b]; });
-  std::vector<double> value(count, kVeryLow);
-  std::vector<char> solved(count, 0);
-  std::size_t next_unsolved = 0;  // by_bound[0, next_unsolved) are solved
-  auto solve = [&](std::size_t how_many) {
-    const std::size_t end = std::min(count, next_unsolved + how_many);
-    Eigen::MatrixXd S(dim_, static_cast<Eigen::Index>(end - next_unsolved));
-    for (std::size_t k = next_unsolved; k < end; ++k) {
-      S.col(static_cast<Eigen::Index>(k - next_unsolved)) = candidates[by_bound[k]];
-    }
-    Eigen::VectorXd m, v;
-    gp_.PredictBatch(S, &m, &v);
-    for (std::size_t k = next_unsolved; k < end; ++k) {
-      const auto i = static_cast<Eigen::Index>(k - next_unsolved);
-      value[by_bound[k]] = AcquisitionValue(m[i], v[i], nullptr, nullptr, nullptr);
-      solved[by_bound[k]] = 1;
-    }
-    next_unsolved = end;
-  };
-  const std::size_t needed = static_cast<std::size_t>(std::max(1, options_.acquisition_starts));
-  std::vector<double> best_solved;
-  while (next_unsolved < count) {
-    solve(kSolveBlock);
-    best_solved.clear();
-    for (std::size_t k = 0; k < next_unsolved; ++k) best_solved.push_back(value[by_bound[k]]);
-    std::sort(best_solved.begin(), best_solved.end(), std::greater<>());
-    if (next_unsolved < count && best_solved.size() >= needed &&
-        best_solved[needed - 1] > bound[by_bound[next_unsolved]]) {
-      break;
-    }
-  }
-  // The solved candidates by value (ties by index, as a sort of all of them would order them).
-  auto solved_order = [&] {
-    std::vector<std::size_t> order;
-    for (std::size_t c = 0; c < count; ++c) {
-      if (solved[c]) order.push_back(c);
-    }
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t a, std::size_t b) { return value[a] > value[b]; });
-    return order;
-  };
-  std::vector<std::size_t> order = solved_order();
+  return candidates;
+}
 
+Eigen::VectorXd BayesianOptimizer::PolishBest(const CandidateSet& candidates,
+                                              const std::vector<std::size_t>& order) const {
   PolishObjective objective;
   objective.bo = this;
   objective.dim = dim_;
-  objective.best_value = value[order[0]];
-  objective.best_u = candidates[order[0]];
+  objective.best_value = candidates.value[order[0]];
+  objective.best_u = candidates.points[order[0]];
   std::vector<const Eigen::VectorXd*> polish_starts;
   const int starts = std::min<int>(options_.acquisition_starts, static_cast<int>(order.size()));
-  for (int s = 0; s < starts; ++s) polish_starts.push_back(&candidates[order[static_cast<std::size_t>(s)]]);
-  PolishInUnitBox(dim_, PolishThunk, &objective, polish_starts);
-  Eigen::VectorXd next = objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
-
-  // Noise-free, a repeat of an observed point teaches nothing: take the best candidate that is
-  // not one (EI is ~0 there anyway; this guards the nugget-sized leftovers).
-  if (!noisy_) {
-    auto repeated = [&](const Eigen::VectorXd& u) {
-      for (const Eigen::VectorXd& p : U_) {
-        if ((u - p).cwiseAbs().maxCoeff() < 1e-12) return true;
-      }
-      return false;
-    };
-    if (repeated(next)) {
-      if (next_unsolved < count) {  // the whole order is needed now
-        solve(count - next_unsolved);
-        order = solved_order();
-      }
-      for (std::size_t c : order) {
-        if (!repeated(candidates[c])) {
-          next = candidates[c];
-          break;
-        }
-      }
-    }
+  for (int s = 0; s < starts; ++s) {
+    polish_starts.push_back(&candidates.points[order[static_cast<std::size_t>(s)]]);
   }
-  return next;
+  PolishInUnitBox(dim_, PolishThunk, &objective, polish_starts);
+  return objective.best_u.cwiseMax(0.0).cwiseMin(1.0);
+}
+
+bool BayesianOptimizer::Observed(const Eigen::VectorXd& u) const {
+  for (const Eigen::VectorXd& p : U_) {
+    if ((u - p).cwiseAbs().maxCoeff() < 1e-12) return true;
+  }
+  return false;
 }
 
 // ---------------------------------------------------------------------------------------------
 // BoTuner
 
-void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
-                     TuneSummary* summary) {
-  const GainBox& box = problem.box();
-  const int n = box.size();
-  const bool log = options_.log_gains;
-  const GainVector lo = box.SearchLower(log);
-  const GainVector width = box.SearchUpper(log) - lo;
-  auto to_rho = [&](const Eigen::VectorXd& u) -> GainVector {
-    GainVector x(n);
-    for (int i = 0; i < n; ++i) x[i] = lo[i] + width[i] * u[i];
-    return box.FromSearch(x, log);
-  };
-  Eigen::VectorXd u0(n);
-  {
-    const GainVector x0 = box.ToSearch(rho0, log);
-    for (int i = 0; i < n; ++i) u0[i] = std::clamp((x0[i] - lo[i]) / width[i], 0.0, 1.0);
+namespace {
+
+// The GP's unit cube u ∈ [0, 1]ⁿ over the search coordinates x (GainBox::ToSearch).
+class UnitCube {
+ public:
+  UnitCube(const GainBox& box, bool log)
+      : box_(box), log_(log), lo_(box.SearchLower(log)), width_(box.SearchUpper(log) - lo_) {}
+
+  GainVector ToRho(const Eigen::VectorXd& u) const {
+    GainVector x(box_.size());
+    for (int i = 0; i < box_.size(); ++i) x[i] = lo_[i] + width_[i] * u[i];
+    return box_.FromSearch(x, log_);
+  }
+  Eigen::VectorXd ToUnit(const GainVector& rho) const {
+    const GainVector x = box_.ToSearch(rho, log_);
+    Eigen::VectorXd u(box_.size());
+    for (int i = 0; i < box_.size(); ++i) u[i] = std::clamp((x[i] - lo_[i]) / width_[i], 0.0, 1.0);
+    return u;
   }
 
-  BayesianOptimizer bo(options_, n, problem.noisy(), StreamSeed(options.seed, kBoStream));
-  const int design_size =
-      options_.initial_points > 0 ? options_.initial_points : DefaultInitialPoints(n);
-  const std::vector<Eigen::VectorXd> design = bo.InitialDesign(u0, design_size);
+ private:
+  const GainBox& box_;
+  const bool log_;
+  const GainVector lo_, width_;
+};
 
-  // The design is known ahead of its results: run a batch at a time (problem.batch_threads()).
-  const int design_count = static_cast<int>(design.size());
-  BatchedPoints design_runs(
-      problem, [&](int i) { return i == 0 ? rho0 : GainVector(to_rho(design[static_cast<std::size_t>(i)])); },
-      design_count);
-  Trace proposed_trace;
-  std::vector<GainVector> evaluated;  // ρ of observation i
-  GainVector last_rho;
-  for (int i = 0;; ++i) {
-    Eigen::VectorXd u;
-    GainVector rho;
-    const Trace* trace = &proposed_trace;
+// One run's experiments: the initial design (known ahead of its results, so run a batch at a
+// time, problem.batch_threads()), then one BO proposal at a time.
+class BoExperiments {
+ public:
+  BoExperiments(Problem& problem, const UnitCube& cube, BayesianOptimizer& bo,
+                const GainVector& rho0, int design_size)
+      : problem_(problem),
+        cube_(cube),
+        bo_(bo),
+        design_(bo.InitialDesign(cube.ToUnit(rho0), design_size)),
+        design_count_(static_cast<int>(design_.size())),
+        design_runs_(
+            problem,
+            [this, &rho0](int i) {
+              return i == 0 ? rho0 : GainVector(cube_.ToRho(design_[static_cast<std::size_t>(i)]));
+            },
+            design_count_) {}
+
+  // Runs experiment i and adds it to the GP's data; false, with the summary's reason and
+  // message, when the budget is spent or BO could not propose.
+  bool RunNext(int i, TuneSummary* summary) {
     bool ran = false;
-    if (i < design_count) {
-      u = design[static_cast<std::size_t>(i)];
-      ran = design_runs.Next(&rho, &trace);
-    } else if (problem.experiments_left() > 0) {
+    trace_ = &proposed_trace_;
+    if (i < design_count_) {
+      u_ = design_[static_cast<std::size_t>(i)];
+      ran = design_runs_.Next(&rho_, &trace_);
+    } else if (problem_.experiments_left() > 0) {
       try {
-        u = bo.Propose();
+        u_ = bo_.Propose();
       } catch (const std::exception& e) {
         summary->reason = StopReason::kFailure;
         summary->message = fmt::format("BO could not propose experiment {} ({} observations): {}",
-                                       i, bo.size(), e.what());
-        break;
+                                       i, bo_.size(), e.what());
+        return false;
       }
-      rho = to_rho(u);
-      ran = problem.Run(rho, &proposed_trace);
+      rho_ = cube_.ToRho(u_);
+      ran = problem_.Run(rho_, &proposed_trace_);
     }
     if (!ran) {
       summary->reason = StopReason::kBudget;
       summary->message = fmt::format(
           "the budget of {} experiments is spent after {} experiments ({} of the initial design)",
-          problem.budget(), i, std::min(i, design_count));
-      break;
+          problem_.budget(), i, std::min(i, design_count_));
+      return false;
     }
-    const double J = problem.Cost(*trace);
-    bo.Add(u, J);
-    evaluated.push_back(rho);
-    // The recommendation: the best measured point during the initial design, then the GP's
-    // posterior-mean minimiser (the fit is the one the next proposal uses).
-    if (i + 1 < static_cast<int>(design.size())) {
-      if (problem.best_rho().allFinite()) problem.Recommend(problem.best_rho());
-    } else {
-      try {
-        const Eigen::VectorXd best = bo.MinimizePosteriorMean();
-        if (best.size() == n) problem.Recommend(to_rho(best));
-      } catch (const std::exception&) {
-        // A failed fit keeps the previous recommendation; Propose reports the failure.
-      }
-    }
+    J_ = problem_.Cost(*trace_);
+    bo_.Add(u_, J_);
+    evaluated_.push_back(rho_);
+    return true;
+  }
 
+  // The recommendation after experiment i: the best measured point during the initial design,
+  // then the GP's posterior-mean minimiser (the fit is the one the next proposal uses).
+  void Recommend(int i) {
+    if (i + 1 < design_count_) {
+      if (problem_.best_rho().allFinite()) problem_.Recommend(problem_.best_rho());
+      return;
+    }
+    try {
+      const Eigen::VectorXd best = bo_.MinimizePosteriorMean();
+      if (best.size() == bo_.dim()) problem_.Recommend(cube_.ToRho(best));
+    } catch (const std::exception&) {
+      // A failed fit keeps the previous recommendation; Propose reports the failure.
+    }
+  }
+
+  // Experiment i as IterationInfo (without its step).
+  IterationInfo Info(int i) const {
     IterationInfo info;
     info.iteration = i;
-    info.experiments = i < design_count ? design_runs.experiments_through() : problem.experiments_used();
-    info.rho = rho;
-    info.J = J;
-    info.parts = problem.Parts(*trace);
-    if (i > 0) info.step = rho - last_rho;
-    last_rho = rho;
-    if (ReportIteration(options, info, summary)) {
-      summary->reason = StopReason::kCallback;
-      summary->message = fmt::format("a callback stopped the run at iteration {}", i);
-      break;
-    }
+    info.experiments =
+        i < design_count_ ? design_runs_.experiments_through() : problem_.experiments_used();
+    info.rho = rho_;
+    info.J = J_;
+    info.parts = problem_.Parts(*trace_);
+    return info;
+  }
+
+  // ρ of observation i.
+  const GainVector& evaluated(int i) const { return evaluated_[static_cast<std::size_t>(i)]; }
+
+ private:
+  Problem& problem_;
+  const UnitCube& cube_;
+  BayesianOptimizer& bo_;
+  const std::vector<Eigen::VectorXd> design_;
+  const int design_count_;
+  BatchedPoints design_runs_;
+  Trace proposed_trace_;
+  std::vector<GainVector> evaluated_;
+  // The last experiment.
+  Eigen::VectorXd u_;
+  GainVector rho_;
+  const Trace* trace_ = nullptr;
+  double J_ = 0.0;
+};
+
+}  // namespace
+
+void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                     TuneSummary* summary) {
+  const int n = problem.box().size();
+  const UnitCube cube(problem.box(), options_.log_gains);
+  BayesianOptimizer bo(options_, n, problem.noisy(), StreamSeed(options.seed, kBoStream));
+  BoExperiments experiments(problem, cube, bo, rho0,
+                            options_.initial_points > 0 ? options_.initial_points
+                                                        : DefaultInitialPoints(n));
+  GainVector last_rho;
+  for (int i = 0;; ++i) {
+    if (!experiments.RunNext(i, summary)) break;
+    experiments.Recommend(i);
+    IterationInfo info = experiments.Info(i);
+    if (i > 0) info.step = info.rho - last_rho;
+    last_rho = info.rho;
+    if (StopIfAsked(options, info, summary, "iteration", i)) break;
     if (i >= options.max_iterations) {
       summary->reason = StopReason::kIterations;
       summary->message = fmt::format("reached max_iterations = {}", options.max_iterations);
@@ -616,7 +698,7 @@ void BoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions
   if (problem.noisy()) {
     try {
       const int best = bo.BestPosteriorIndex();
-      if (best >= 0) summary->final_rho = evaluated[static_cast<std::size_t>(best)];
+      if (best >= 0) summary->final_rho = experiments.evaluated(best);
     } catch (const std::exception&) {
       // Keep the Problem's best.
     }

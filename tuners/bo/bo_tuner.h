@@ -167,6 +167,14 @@ class BayesianOptimizer {
   double Acquisition(const Eigen::VectorXd& u, Eigen::VectorXd* gradient) const;
 
  private:
+  struct CandidateSet;  // candidates with their acquisition, solved lazily (bo_tuner.cc)
+  // Propose's steps: the candidates (uniform, and around the incumbent; drawn from rng_), the
+  // L-BFGS polish of the best of them, and whether u repeats an observation.
+  std::vector<Eigen::VectorXd> DrawCandidates(const Eigen::VectorXd& incumbent);
+  Eigen::VectorXd PolishBest(const CandidateSet& candidates,
+                             const std::vector<std::size_t>& order) const;
+  bool Observed(const Eigen::VectorXd& u) const;
+
   // The acquisition from the posterior mean and variance (and their gradients when given).
   double AcquisitionValue(double mu, double var, const Eigen::VectorXd* dmu,
                           const Eigen::VectorXd* dvar, Eigen::VectorXd* gradient) const;

@@ -240,16 +240,133 @@ class ExperimentResiduals final : public ceres::CostFunction {
   mutable double relative_cost_noise_ = 0.0;  // σ_J/J there
 };
 
-class FunctionCallback final : public ceres::IterationCallback {
+// Ceres' per-iteration callback: reports each iteration (the callbacks' stop through
+// `stop_if_asked`, Tuner::StopIfAsked bound to the run) and ends the solve for reasons of ours
+// — the budget, a callback, the step tolerance — which Ceres would only call USER_SUCCESS.
+class IterationReporter final : public ceres::IterationCallback {
  public:
-  explicit FunctionCallback(
-      std::function<ceres::CallbackReturnType(const ceres::IterationSummary&)> f)
-      : f_(std::move(f)) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override { return f_(s); }
+  IterationReporter(Problem& problem, const ExperimentResiduals& residuals,
+                    const Eigen::VectorXd& x, double step_tolerance, TuneSummary* summary,
+                    std::function<bool(const IterationInfo&)> stop_if_asked)
+      : problem_(problem),
+        residuals_(residuals),
+        x_(x),
+        step_tolerance_(step_tolerance),
+        summary_(summary),
+        stop_if_asked_(std::move(stop_if_asked)) {}
+
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (residuals_.budget_spent()) {
+      ours_ = StopReason::kBudget;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    IterationInfo info;
+    info.iteration = s.iteration;
+    info.experiments = problem_.experiments_used();
+    info.rho = residuals_.ToRho(x_);  // update_state_every_iteration: x is Ceres' current point
+    info.J = s.cost;
+    info.parts = residuals_.PartsAt(x_);
+    if (s.iteration > 0) {
+      info.step = info.rho - previous_rho_;
+      info.gradient = residuals_.GradientAt(residuals_.ToSolver(previous_rho_));
+    }
+    const GainVector before = previous_rho_;
+    previous_rho_ = info.rho;
+    summary_->final_rho = info.rho;
+    problem_.Recommend(info.rho);  // Ceres hands over its current point
+    if (stop_if_asked_(info)) {
+      ours_ = StopReason::kCallback;
+      message_ = summary_->message;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    const double tol = step_tolerance_;
+    if (s.iteration > 0 && s.step_is_successful && tol > 0 &&
+        info.step.norm() <= tol * (before.norm() + tol)) {
+      ours_ = StopReason::kStepTolerance;
+      message_ = fmt::format("the step at iteration {} was below step_tolerance {}", s.iteration,
+                             tol);
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+  // Why the solve stopped when it was us, and the message saying so (empty for the budget).
+  const std::optional<StopReason>& reason() const { return ours_; }
+  const std::string& message() const { return message_; }
 
  private:
-  std::function<ceres::CallbackReturnType(const ceres::IterationSummary&)> f_;
+  Problem& problem_;
+  const ExperimentResiduals& residuals_;
+  const Eigen::VectorXd& x_;  // the parameter block Ceres updates in place
+  const double step_tolerance_;
+  TuneSummary* summary_;
+  std::function<bool(const IterationInfo&)> stop_if_asked_;
+  std::optional<StopReason> ours_;
+  std::string message_;
+  GainVector previous_rho_;
 };
+
+ceres::Solver::Options SolverOptions(const CeresTuner::Options& options, int max_iterations) {
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = options.method == CeresTuner::Method::kDogleg
+                                      ? ceres::DOGLEG
+                                      : ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.initial_trust_region_radius = options.initial_trust_region_radius;
+  so.max_num_consecutive_invalid_steps = options.max_num_consecutive_invalid_steps;
+  so.num_threads = options.num_threads;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  so.update_state_every_iteration = true;  // IterationReporter reads x
+  return so;
+}
+
+// The summary's reason and message after the solve: our own stop when there was one (the
+// budget also when Ceres gave up first), else Ceres' termination; both with Ceres' account.
+void DescribeStop(const Problem& problem, const CeresTuner::Options& options,
+                  const CeresTuner::EvaluationCounts& counts, const ExperimentResiduals& residuals,
+                  const IterationReporter& reporter, const ceres::Solver::Summary& cs,
+                  TuneSummary* summary) {
+  const std::string ceres_part = fmt::format(
+      "Ceres {}: {} ({} point + {} probe experiments, {} Jacobians, {} bases reused)",
+      ceres::TerminationTypeToString(cs.termination_type), cs.message, counts.point_experiments,
+      counts.probe_experiments, counts.jacobians, counts.reused_points);
+  const std::string noise_part =
+      residuals.noise_step() > 0
+          ? fmt::format("; difference step {:.3g} for output noise σ = {:.3g}",
+                        std::max(options.relative_step, residuals.noise_step()),
+                        problem.output_noise_sigma())
+          : std::string();
+  if (residuals.budget_spent() || reporter.reason()) {
+    summary->reason = residuals.budget_spent() ? StopReason::kBudget : *reporter.reason();
+    const std::string our_message =
+        summary->reason == StopReason::kBudget
+            ? fmt::format("the budget of {} experiments is spent", problem.budget())
+            : reporter.message();
+    summary->message = our_message + "; " + ceres_part + noise_part;
+    return;
+  }
+  switch (cs.termination_type) {
+    case ceres::CONVERGENCE: summary->reason = StopReason::kConverged; break;
+    case ceres::NO_CONVERGENCE: summary->reason = StopReason::kIterations; break;
+    case ceres::USER_SUCCESS: summary->reason = StopReason::kCallback; break;
+    case ceres::FAILURE:
+    case ceres::USER_FAILURE:
+    default: summary->reason = StopReason::kFailure; break;
+  }
+  summary->message = ceres_part + noise_part;
+  if (summary->reason == StopReason::kConverged && problem.noisy()) {
+    summary->message += fmt::format(
+        "; under measurement noise (σ_J/J ≈ {:.2g}) Ceres' tolerances compare noisy values, so "
+        "this convergence may be the noise's, not an optimum's",
+        residuals.relative_cost_noise());
+  }
+}
 
 }  // namespace
 
@@ -291,102 +408,17 @@ void CeresTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
     ceres_problem.SetParameterUpperBound(x.data(), j, residuals.upper()[j]);
   }
 
-  // Why the solve stopped when it was us (budget, a callback, the step tolerance).
-  std::optional<StopReason> ours;
-  std::string our_message;
-  GainVector previous_rho;
-  const auto on_iteration = [&](const ceres::IterationSummary& s) {
-    if (residuals.budget_spent()) {
-      ours = StopReason::kBudget;
-      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-    }
-    IterationInfo info;
-    info.iteration = s.iteration;
-    info.experiments = problem.experiments_used();
-    info.rho = residuals.ToRho(x);  // update_state_every_iteration: x is Ceres' current point
-    info.J = s.cost;
-    info.parts = residuals.PartsAt(x);
-    if (s.iteration > 0) {
-      info.step = info.rho - previous_rho;
-      info.gradient = residuals.GradientAt(residuals.ToSolver(previous_rho));
-    }
-    const GainVector before = previous_rho;
-    previous_rho = info.rho;
-    summary->final_rho = info.rho;
-    problem.Recommend(info.rho);  // Ceres hands over its current point
-    if (Tuner::ReportIteration(options, info, summary)) {
-      ours = StopReason::kCallback;
-      our_message = fmt::format("a callback stopped the run at iteration {}", s.iteration);
-      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-    }
-    const double tol = options.step_tolerance;
-    if (s.iteration > 0 && s.step_is_successful && tol > 0 &&
-        info.step.norm() <= tol * (before.norm() + tol)) {
-      ours = StopReason::kStepTolerance;
-      our_message = fmt::format("the step at iteration {} was below step_tolerance {}",
-                                s.iteration, tol);
-      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-    }
-    return ceres::SOLVER_CONTINUE;
-  };
-  FunctionCallback callback(on_iteration);
-
-  ceres::Solver::Options so;
-  so.minimizer_type = ceres::TRUST_REGION;
-  so.trust_region_strategy_type = options_.method == Method::kDogleg ? ceres::DOGLEG
-                                                                      : ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = options.max_iterations;
-  so.function_tolerance = options_.function_tolerance;
-  so.gradient_tolerance = options_.gradient_tolerance;
-  so.parameter_tolerance = options_.parameter_tolerance;
-  so.initial_trust_region_radius = options_.initial_trust_region_radius;
-  so.max_num_consecutive_invalid_steps = options_.max_num_consecutive_invalid_steps;
-  so.num_threads = options_.num_threads;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  so.update_state_every_iteration = true;
-  so.callbacks.push_back(&callback);
-
+  IterationReporter reporter(problem, residuals, x, options.step_tolerance, summary,
+                             [&](const IterationInfo& info) {
+                               return StopIfAsked(options, info, summary, "iteration",
+                                                  info.iteration);
+                             });
+  ceres::Solver::Options so = SolverOptions(options_, options.max_iterations);
+  so.callbacks.push_back(&reporter);
   ceres::Solver::Summary cs;
   ceres::Solve(so, &ceres_problem, &cs);
   summary->final_rho = residuals.ToRho(x);
-
-  const std::string ceres_part = fmt::format(
-      "Ceres {}: {} ({} point + {} probe experiments, {} Jacobians, {} bases reused)",
-      ceres::TerminationTypeToString(cs.termination_type), cs.message,
-      counts_.point_experiments, counts_.probe_experiments, counts_.jacobians,
-      counts_.reused_points);
-  const std::string noise_part =
-      residuals.noise_step() > 0
-          ? fmt::format("; difference step {:.3g} for output noise σ = {:.3g}",
-                        std::max(options_.relative_step, residuals.noise_step()),
-                        problem.output_noise_sigma())
-          : std::string();
-  if (residuals.budget_spent()) ours = StopReason::kBudget;  // also when Ceres gave up first
-  if (ours) {
-    summary->reason = *ours;
-    if (*ours == StopReason::kBudget) {
-      our_message = fmt::format("the budget of {} experiments is spent", problem.budget());
-    }
-    summary->message = our_message + "; " + ceres_part + noise_part;
-    return;
-  }
-  switch (cs.termination_type) {
-    case ceres::CONVERGENCE: summary->reason = StopReason::kConverged; break;
-    case ceres::NO_CONVERGENCE: summary->reason = StopReason::kIterations; break;
-    case ceres::USER_SUCCESS: summary->reason = StopReason::kCallback; break;
-    case ceres::FAILURE:
-    case ceres::USER_FAILURE:
-    default: summary->reason = StopReason::kFailure; break;
-  }
-  summary->message = ceres_part + noise_part;
-  if (summary->reason == StopReason::kConverged && problem.noisy()) {
-    summary->message += fmt::format(
-        "; under measurement noise (σ_J/J ≈ {:.2g}) Ceres' tolerances compare noisy values, so "
-        "this convergence may be the noise's, not an optimum's",
-        residuals.relative_cost_noise());
-  }
+  DescribeStop(problem, options_, counts_, residuals, reporter, cs, summary);
 }
 
 }  // namespace tunebench

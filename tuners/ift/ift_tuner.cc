@@ -151,94 +151,122 @@ bool IftTuner::Step(const Problem& problem, const GainVector& rho, const IftGrad
   return true;
 }
 
+// One run's state from iteration to iteration.
+struct IftTuner::Run {
+  GainVector rho, last_step;  // ρ_i and ρ_i − ρ_{i−1}
+  std::optional<GainVector> last_gradient;
+  bool step_converged = false;
+  Trace e1;       // experiment 1 at ρ_i
+  double J = 0.0;  // J(ρ_i) from it
+  // The gradient estimate the next step uses (under damping: the accepted point's).
+  IftGradientEstimate estimate;
+  // Under damping: the accepted point, its J, μ and the retries so far.
+  GainVector accepted;
+  double accepted_J = std::numeric_limits<double>::infinity();
+  double mu = 0.0;
+  int backtracks = 0;
+};
+
 void IftTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
                       TuneSummary* summary) {
   const bool damped = options_.damping == Damping::kLevenbergMarquardt;
-  GainVector rho = rho0, last_step;
-  std::optional<GainVector> last_gradient;
-  bool step_converged = false;
-  Trace e1;
-  // Under damping: the accepted point, its J and gradient estimate, μ and the retries so far.
-  GainVector accepted;
-  double accepted_J = std::numeric_limits<double>::infinity(), mu = options_.lm_mu;
-  IftGradientEstimate accepted_est;
-  int backtracks = 0;
-
+  Run run;
+  run.rho = rho0;
+  run.mu = options_.lm_mu;
   for (int i = 0;; ++i) {
-    summary->final_rho = rho;
-    if (!damped) problem.Recommend(rho);  // the iterate is what IFT hands over
-    // Experiment 1: J(ρ_i) and y¹.
-    if (!problem.Run(rho, &e1)) {
-      summary->reason = StopReason::kBudget;
-      summary->message = fmt::format("the budget of {} experiments is spent", problem.budget());
-      return;
-    }
-    IterationInfo info;
-    info.iteration = i;
-    info.experiments = problem.experiments_used();
-    info.rho = rho;
-    info.parts = problem.Parts(e1);
-    info.J = problem.Cost(e1);
-    info.step = last_step;
-    info.gradient = last_gradient;
-    if (ReportIteration(options, info, summary)) {
-      summary->reason = StopReason::kCallback;
-      summary->message = fmt::format("a callback stopped the run at iteration {}", i);
-      return;
-    }
+    if (!MeasureIterate(problem, options, i, &run, summary)) return;
     // Damped: a trial that does not lower the measured J (or does not complete) is retried from
     // the accepted point with 10× the damping; the gradient there is not re-estimated.
-    const bool rejected = damped && i > 0 && !(e1.status.ok() && info.J < accepted_J);
-    if (!e1.status.ok() && !rejected) {
-      summary->reason = StopReason::kFailure;
-      summary->message = fmt::format("experiment 1 at iteration {} did not complete: {}", i,
-                                     e1.status.message);
-      return;
-    }
-    if (step_converged && !rejected) {
-      summary->reason = StopReason::kStepTolerance;
-      summary->message = fmt::format("the step at iteration {} was below step_tolerance {}", i,
-                                     options.step_tolerance);
-      return;
-    }
-    if (rejected && ++backtracks > options_.max_backtracks) {
-      summary->final_rho = accepted;
-      summary->reason = StopReason::kConverged;
-      summary->message = fmt::format(
-          "{} damped steps in a row (μ up to {:.3g}) did not lower the measured J = {:.6g}{}",
-          options_.max_backtracks, mu, accepted_J,
-          problem.noisy() ? "; under measurement noise this may be the noise, not an optimum" : "");
-      return;
-    }
-    if (i >= options.max_iterations) {
-      if (rejected) summary->final_rho = accepted;
-      summary->reason = StopReason::kIterations;
-      summary->message = fmt::format("reached max_iterations = {}", options.max_iterations);
-      return;
-    }
-    if (rejected) {
-      mu *= 10;
-    } else {
-      if (damped) {
-        if (i > 0) mu = std::max(mu / 10, options_.lm_mu);  // μ0 is also the floor
-        accepted = rho;
-        accepted_J = info.J;
-        backtracks = 0;
-        problem.Recommend(accepted);
-      }
-      if (!EstimateAt(problem, rho, e1, i + 1, &accepted_est, summary)) return;
-    }
-    const GainVector& from = damped ? accepted : rho;
-    GainVector next;
-    if (!Step(problem, from, accepted_est, StepSize(i + 1), damped ? mu : 0.0, i + 1, &next, summary)) {
-      return;
-    }
-    last_step = next - rho;
-    last_gradient = GainVector(accepted_est.gradient);
-    step_converged = options.step_tolerance > 0 &&
-                     (next - from).norm() <= options.step_tolerance * (from.norm() + options.step_tolerance);
-    rho = next;
+    const bool rejected = damped && i > 0 && !(run.e1.status.ok() && run.J < run.accepted_J);
+    if (Finished(problem, options, i, rejected, &run, summary)) return;
+    if (!Advance(problem, options, i, rejected, &run, summary)) return;
   }
+}
+
+bool IftTuner::MeasureIterate(Problem& problem, const TuneOptions& options, int i, Run* run,
+                              TuneSummary* summary) const {
+  summary->final_rho = run->rho;
+  if (options_.damping != Damping::kLevenbergMarquardt) {
+    problem.Recommend(run->rho);  // the iterate is what IFT hands over
+  }
+  // Experiment 1: J(ρ_i) and y¹.
+  if (!problem.Run(run->rho, &run->e1)) {
+    summary->reason = StopReason::kBudget;
+    summary->message = fmt::format("the budget of {} experiments is spent", problem.budget());
+    return false;
+  }
+  IterationInfo info;
+  info.iteration = i;
+  info.experiments = problem.experiments_used();
+  info.rho = run->rho;
+  info.parts = problem.Parts(run->e1);
+  info.J = problem.Cost(run->e1);
+  info.step = run->last_step;
+  info.gradient = run->last_gradient;
+  run->J = info.J;
+  return !StopIfAsked(options, info, summary, "iteration", i);
+}
+
+bool IftTuner::Finished(const Problem& problem, const TuneOptions& options, int i,
+                        bool rejected, Run* run, TuneSummary* summary) const {
+  if (!run->e1.status.ok() && !rejected) {
+    summary->reason = StopReason::kFailure;
+    summary->message = fmt::format("experiment 1 at iteration {} did not complete: {}", i,
+                                   run->e1.status.message);
+    return true;
+  }
+  if (run->step_converged && !rejected) {
+    summary->reason = StopReason::kStepTolerance;
+    summary->message = fmt::format("the step at iteration {} was below step_tolerance {}", i,
+                                   options.step_tolerance);
+    return true;
+  }
+  if (rejected && ++run->backtracks > options_.max_backtracks) {
+    summary->final_rho = run->accepted;
+    summary->reason = StopReason::kConverged;
+    summary->message = fmt::format(
+        "{} damped steps in a row (μ up to {:.3g}) did not lower the measured J = {:.6g}{}",
+        options_.max_backtracks, run->mu, run->accepted_J,
+        problem.noisy() ? "; under measurement noise this may be the noise, not an optimum" : "");
+    return true;
+  }
+  if (i >= options.max_iterations) {
+    if (rejected) summary->final_rho = run->accepted;
+    summary->reason = StopReason::kIterations;
+    summary->message = fmt::format("reached max_iterations = {}", options.max_iterations);
+    return true;
+  }
+  return false;
+}
+
+bool IftTuner::Advance(Problem& problem, const TuneOptions& options, int i, bool rejected,
+                       Run* run, TuneSummary* summary) const {
+  const bool damped = options_.damping == Damping::kLevenbergMarquardt;
+  if (rejected) {
+    run->mu *= 10;
+  } else {
+    if (damped) {
+      if (i > 0) run->mu = std::max(run->mu / 10, options_.lm_mu);  // μ0 is also the floor
+      run->accepted = run->rho;
+      run->accepted_J = run->J;
+      run->backtracks = 0;
+      problem.Recommend(run->accepted);
+    }
+    if (!EstimateAt(problem, run->rho, run->e1, i + 1, &run->estimate, summary)) return false;
+  }
+  const GainVector& from = damped ? run->accepted : run->rho;
+  GainVector next;
+  if (!Step(problem, from, run->estimate, StepSize(i + 1), damped ? run->mu : 0.0, i + 1, &next,
+            summary)) {
+    return false;
+  }
+  run->last_step = next - run->rho;
+  run->last_gradient = GainVector(run->estimate.gradient);
+  run->step_converged = options.step_tolerance > 0 &&
+                        (next - from).norm() <=
+                            options.step_tolerance * (from.norm() + options.step_tolerance);
+  run->rho = next;
+  return true;
 }
 
 }  // namespace tunebench

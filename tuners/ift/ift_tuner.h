@@ -105,6 +105,21 @@ class IftTuner final : public Tuner {
   bool Step(const Problem& problem, const GainVector& rho, const IftGradientEstimate& est,
             double gamma, double mu, int iteration, GainVector* next, TuneSummary* summary) const;
 
+  // DoTune's steps; each returns whether the run goes on, or (Finished) ends, with the summary
+  // filled when it ends.
+  struct Run;  // one run's state (ift_tuner.cc)
+  // Experiment 1 at ρ_i, reported as iteration i.
+  bool MeasureIterate(Problem& problem, const TuneOptions& options, int i, Run* run,
+                      TuneSummary* summary) const;
+  // The stop tests after experiment 1: its failure, the step tolerance, too many damped
+  // retries, max_iterations. True when the run ends.
+  bool Finished(const Problem& problem, const TuneOptions& options, int i, bool rejected,
+                Run* run, TuneSummary* summary) const;
+  // Accepts ρ_i (estimating the gradient there) or, when damping rejected it, raises μ; then
+  // steps to ρ_{i+1}.
+  bool Advance(Problem& problem, const TuneOptions& options, int i, bool rejected, Run* run,
+               TuneSummary* summary) const;
+
   Options options_;
   std::string name_;
 };

@@ -9,6 +9,8 @@
 #include <mutex>
 #include <optional>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -67,7 +69,8 @@ struct Evaluator {
 
   Problem* problem = nullptr;
   nlopt::opt* opt = nullptr;
-  // Tuner::ReportIteration bound to this run (it is protected, so DoTune binds it).
+  // Tuner::StopIfAsked bound to this run (it is protected, so DoTune binds it): true when a
+  // callback stopped the run, with the summary's reason and message set.
   std::function<bool(const IterationInfo&)> report;
   bool log_gains = true;
 
@@ -149,6 +152,154 @@ double Objective(unsigned /*n*/, const double* x, double* /*grad: derivative-fre
   return static_cast<Evaluator*>(data)->Evaluate(x);
 }
 
+// NLopt's coordinates (log ρ for log-scale gains when log_gains, else ρ): the bounds, the start
+// and the initial step per coordinate.
+struct SearchStart {
+  std::vector<double> lb, ub, x, step;
+};
+
+SearchStart StartOf(const GainBox& box, const GainVector& rho0,
+                    const NloptTuner::Options& options) {
+  const int n = box.size();
+  const bool log = options.log_gains;
+  std::vector<double> lb(n), ub(n), x(n), step(n);
+  for (int i = 0; i < n; ++i) {
+    const bool log_i = log && box.is_log(i);  // linear-scale gains are searched as they are
+    lb[i] = log_i ? std::log(box.lower[i]) : box.lower[i];
+    ub[i] = log_i ? std::log(box.upper[i]) : box.upper[i];
+    x[i] = std::clamp(log_i ? std::log(rho0[i]) : rho0[i], lb[i], ub[i]);
+    step[i] = options.initial_step * (ub[i] - lb[i]);
+  }
+  return {std::move(lb), std::move(ub), std::move(x), std::move(step)};
+}
+
+// Under measurement noise ρ0 is measured before NLopt starts: its trace gives J's relative
+// noise (*cost_noise, Problem::RelativeCostNoise), and NLopt's first request for x0 is answered
+// from it. False, with the summary filled, when that measurement stopped the run.
+bool MeasureNoiseAtStart(Evaluator& evaluator, const std::vector<double>& x0,
+                         const GainVector& rho0, double* cost_noise, TuneSummary* summary) {
+  const double value = evaluator.Evaluate(x0.data());
+  if (evaluator.stop != Evaluator::Stop::kNone) {
+    summary->reason = evaluator.stop == Evaluator::Stop::kBudget ? StopReason::kBudget
+                      : evaluator.stop == Evaluator::Stop::kCallback ? StopReason::kCallback
+                                                                      : StopReason::kFailure;
+    summary->message =
+        fmt::format("stopped at the noise-level measurement of ρ0: {}",
+                    evaluator.error.empty() ? ToString(summary->reason) : evaluator.error);
+    summary->final_rho = rho0;
+    return false;
+  }
+  evaluator.cached_x = x0;
+  evaluator.cached_value = value;
+  *cost_noise = evaluator.problem->RelativeCostNoise(evaluator.trace);
+  return true;
+}
+
+// How a run ended: from opt.optimize() (result, when it returned), or what it threw.
+struct Outcome {
+  StopReason reason = StopReason::kFailure;
+  std::string message;
+  nlopt::result result = nlopt::FAILURE;
+  bool returned = false;
+};
+
+Outcome Optimize(nlopt::opt& opt, std::vector<double>& x, const AlgorithmEntry& algo,
+                 std::uint64_t seed) {
+  std::unique_lock<std::mutex> lock(StochasticMutex(), std::defer_lock);
+  if (algo.stochastic) {
+    lock.lock();
+    nlopt::srand(static_cast<unsigned long>(seed));
+  }
+  Outcome outcome;
+  try {
+    double f = 0.0;
+    outcome.result = opt.optimize(x, f);
+    outcome.returned = true;
+  } catch (const nlopt::roundoff_limited&) {
+    // Benign on smooth ends: the algorithm cannot make progress at machine precision.
+    outcome.reason = StopReason::kConverged;
+    outcome.message = "NLopt stopped roundoff-limited (no further progress at machine "
+                      "precision); the best point is kept";
+  } catch (const nlopt::forced_stop&) {
+    // Explained from evaluator.stop (ExplainStop).
+  } catch (const std::exception& e) {
+    outcome.reason = StopReason::kFailure;
+    outcome.message = fmt::format("NLopt {} failed: {}", algo.name, e.what());
+  }
+  return outcome;
+}
+
+// The reason and message of a result NLopt returned (no stop of ours).
+void ExplainResult(nlopt::result result, double ftol_rel, const NloptTuner::Options& options,
+                   int budget, Outcome* outcome) {
+  StopReason& reason = outcome->reason;
+  std::string& message = outcome->message;
+  switch (result) {
+    case nlopt::SUCCESS:
+      reason = StopReason::kConverged;
+      message = "NLopt reported success";
+      break;
+    case nlopt::STOPVAL_REACHED:
+      reason = StopReason::kConverged;
+      message = "NLopt reached the stop value";
+      break;
+    case nlopt::FTOL_REACHED:
+      reason = StopReason::kConverged;
+      message = fmt::format("NLopt: relative change of J below ftol_rel = {:.3g}", ftol_rel);
+      break;
+    case nlopt::XTOL_REACHED:
+      reason = StopReason::kStepTolerance;
+      message = fmt::format("NLopt: relative step below xtol_rel = {} ({} coordinates)",
+                            options.xtol_rel, options.log_gains ? "log-gain" : "gain");
+      break;
+    case nlopt::MAXEVAL_REACHED:
+      reason = StopReason::kBudget;
+      message = fmt::format("NLopt reached maxeval = budget = {}", budget);
+      break;
+    case nlopt::MAXTIME_REACHED:
+      reason = StopReason::kBudget;
+      message = "NLopt reached its time limit";
+      break;
+    default:
+      reason = StopReason::kFailure;
+      message = fmt::format("NLopt returned result code {}", static_cast<int>(result));
+      break;
+  }
+}
+
+// Our own stops first: NLopt knows them only as "forced stop". `callback_message` is what
+// StopIfAsked wrote when a callback stopped the run.
+void ExplainStop(const Evaluator& evaluator, const AlgorithmEntry& algo, double ftol_rel,
+                 const NloptTuner::Options& options, int budget,
+                 const std::string& callback_message, Outcome* outcome) {
+  using Stop = Evaluator::Stop;
+  switch (evaluator.stop) {
+    case Stop::kBudget:
+      outcome->reason = StopReason::kBudget;
+      outcome->message =
+          fmt::format("the budget of {} experiments is spent", evaluator.problem->budget());
+      break;
+    case Stop::kCallback:
+      outcome->reason = StopReason::kCallback;
+      outcome->message = callback_message;
+      break;
+    case Stop::kError:
+      outcome->reason = StopReason::kFailure;
+      outcome->message = fmt::format("NLopt {}: the objective failed at evaluation {}: {}",
+                                     algo.name, evaluator.evaluations + 1, evaluator.error);
+      break;
+    case Stop::kNone:
+      if (outcome->returned) {
+        ExplainResult(outcome->result, ftol_rel, options, budget, outcome);
+      } else if (outcome->message.empty()) {
+        outcome->reason = StopReason::kFailure;
+        outcome->message =
+            fmt::format("NLopt {} was forced to stop for no reason of ours", algo.name);
+      }
+      break;
+  }
+}
+
 }  // namespace
 
 bool NloptTuner::Options::IsValid(std::string* error) const {
@@ -188,148 +339,46 @@ std::string NloptTuner::name() const { return "nlopt-" + Lower(options_.algorith
 void NloptTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
                         TuneSummary* summary) {
   const AlgorithmEntry& algo = *FindAlgorithm(options_.algorithm);
-  const GainBox& box = problem.box();
-  const int n = box.size();
-  const bool log = options_.log_gains;
+  SearchStart start = StartOf(problem.box(), rho0, options_);
 
-  std::vector<double> lb(n), ub(n), x(n), step(n);
-  for (int i = 0; i < n; ++i) {
-    const bool log_i = log && box.is_log(i);  // linear-scale gains are searched as they are
-    lb[i] = log_i ? std::log(box.lower[i]) : box.lower[i];
-    ub[i] = log_i ? std::log(box.upper[i]) : box.upper[i];
-    x[i] = std::clamp(log_i ? std::log(rho0[i]) : rho0[i], lb[i], ub[i]);
-    step[i] = options_.initial_step * (ub[i] - lb[i]);
-  }
-
-  nlopt::opt opt(algo.algorithm, static_cast<unsigned>(n));
+  nlopt::opt opt(algo.algorithm, static_cast<unsigned>(start.x.size()));
   Evaluator evaluator;
   evaluator.problem = &problem;
   evaluator.report = [&](const IterationInfo& info) {
-    return ReportIteration(options, info, summary);
+    return StopIfAsked(options, info, summary, "evaluation", info.iteration);
   };
   evaluator.opt = &opt;
-  evaluator.log_gains = log;
+  evaluator.log_gains = options_.log_gains;
 
-  opt.set_lower_bounds(lb);
-  opt.set_upper_bounds(ub);
+  opt.set_lower_bounds(start.lb);
+  opt.set_upper_bounds(start.ub);
   opt.set_min_objective(Objective, &evaluator);
-  opt.set_initial_step(step);
+  opt.set_initial_step(start.step);
   // Under measurement noise, changes of J below its noise say nothing: ftol_rel is raised to
   // twice the measured J's relative noise at ρ0 (Problem::RelativeCostNoise; docs/tuners.md).
   double ftol_rel = options_.ftol_rel, cost_noise = 0.0;
   if (problem.noisy()) {
-    const double value = evaluator.Evaluate(x.data());
-    if (evaluator.stop != Evaluator::Stop::kNone) {
-      summary->reason = evaluator.stop == Evaluator::Stop::kBudget ? StopReason::kBudget
-                        : evaluator.stop == Evaluator::Stop::kCallback ? StopReason::kCallback
-                                                                        : StopReason::kFailure;
-      summary->message = fmt::format("stopped at the noise-level measurement of ρ0: {}",
-                                     evaluator.error.empty() ? ToString(summary->reason) : evaluator.error);
-      summary->final_rho = rho0;
-      return;
-    }
-    evaluator.cached_x = x;
-    evaluator.cached_value = value;
-    cost_noise = problem.RelativeCostNoise(evaluator.trace);
+    if (!MeasureNoiseAtStart(evaluator, start.x, rho0, &cost_noise, summary)) return;
     ftol_rel = std::max(ftol_rel, 2 * cost_noise);
   }
   opt.set_xtol_rel(options_.xtol_rel);
   opt.set_ftol_rel(ftol_rel);
   opt.set_maxeval(options.budget);  // a second cap; the Problem's refusal is the first
 
-  std::unique_lock<std::mutex> lock(StochasticMutex(), std::defer_lock);
-  if (algo.stochastic) {
-    lock.lock();
-    nlopt::srand(static_cast<unsigned long>(options.seed));
+  Outcome outcome = Optimize(opt, start.x, algo, options.seed);
+  ExplainStop(evaluator, algo, ftol_rel, options_, options.budget, summary->message, &outcome);
+  if (problem.noisy() &&
+      (outcome.reason == StopReason::kConverged || outcome.reason == StopReason::kStepTolerance)) {
+    outcome.message += fmt::format("; under measurement noise (σ_J/J ≈ {:.2g} at ρ0) this stop "
+                                   "compares noisy values, so it may be the noise's, not an "
+                                   "optimum's",
+                                   cost_noise);
   }
-
-  using Stop = Evaluator::Stop;
-  StopReason reason = StopReason::kFailure;
-  std::string message;
-  nlopt::result result = nlopt::FAILURE;
-  bool returned = false;
-  try {
-    double f = 0.0;
-    result = opt.optimize(x, f);
-    returned = true;
-  } catch (const nlopt::roundoff_limited&) {
-    // Benign on smooth ends: the algorithm cannot make progress at machine precision.
-    reason = StopReason::kConverged;
-    message = "NLopt stopped roundoff-limited (no further progress at machine precision); the "
-              "best point is kept";
-  } catch (const nlopt::forced_stop&) {
-    // Handled below from evaluator.stop.
-  } catch (const std::exception& e) {
-    reason = StopReason::kFailure;
-    message = fmt::format("NLopt {} failed: {}", algo.name, e.what());
-  }
-  if (lock.owns_lock()) lock.unlock();
-
-  // Our own stops first: NLopt knows them only as "forced stop".
-  switch (evaluator.stop) {
-    case Stop::kBudget:
-      reason = StopReason::kBudget;
-      message = fmt::format("the budget of {} experiments is spent", problem.budget());
-      break;
-    case Stop::kCallback:
-      reason = StopReason::kCallback;
-      message = fmt::format("a callback stopped the run at evaluation {}", evaluator.evaluations);
-      break;
-    case Stop::kError:
-      reason = StopReason::kFailure;
-      message = fmt::format("NLopt {}: the objective failed at evaluation {}: {}", algo.name,
-                            evaluator.evaluations + 1, evaluator.error);
-      break;
-    case Stop::kNone:
-      if (returned) {
-        switch (result) {
-          case nlopt::SUCCESS:
-            reason = StopReason::kConverged;
-            message = "NLopt reported success";
-            break;
-          case nlopt::STOPVAL_REACHED:
-            reason = StopReason::kConverged;
-            message = "NLopt reached the stop value";
-            break;
-          case nlopt::FTOL_REACHED:
-            reason = StopReason::kConverged;
-            message = fmt::format("NLopt: relative change of J below ftol_rel = {:.3g}", ftol_rel);
-            break;
-          case nlopt::XTOL_REACHED:
-            reason = StopReason::kStepTolerance;
-            message = fmt::format("NLopt: relative step below xtol_rel = {} ({} coordinates)",
-                                  options_.xtol_rel, log ? "log-gain" : "gain");
-            break;
-          case nlopt::MAXEVAL_REACHED:
-            reason = StopReason::kBudget;
-            message = fmt::format("NLopt reached maxeval = budget = {}", options.budget);
-            break;
-          case nlopt::MAXTIME_REACHED:
-            reason = StopReason::kBudget;
-            message = "NLopt reached its time limit";
-            break;
-          default:
-            reason = StopReason::kFailure;
-            message = fmt::format("NLopt returned result code {}", static_cast<int>(result));
-            break;
-        }
-      } else if (message.empty()) {
-        reason = StopReason::kFailure;
-        message = fmt::format("NLopt {} was forced to stop for no reason of ours", algo.name);
-      }
-      break;
-  }
-
-  if (problem.noisy() && (reason == StopReason::kConverged || reason == StopReason::kStepTolerance)) {
-    message += fmt::format("; under measurement noise (σ_J/J ≈ {:.2g} at ρ0) this stop compares "
-                           "noisy values, so it may be the noise's, not an optimum's",
-                           cost_noise);
-  }
-  summary->reason = reason;
-  summary->message = message;
+  summary->reason = outcome.reason;
+  summary->message = outcome.message;
   // The Problem's best, not NLopt's x: COBYLA (and a forced stop) return the last point.
   summary->final_rho = problem.best_rho().allFinite() ? problem.best_rho()
-                                                      : evaluator.ToRho(x.data());
+                                                      : evaluator.ToRho(start.x.data());
 }
 
 }  // namespace tunebench

@@ -67,7 +67,9 @@ class Run {
  public:
   Problem* problem = nullptr;
   const TuneOptions* options = nullptr;
-  std::function<bool(const IterationInfo&)> report;  // Tuner::ReportIteration bound to this run
+  // Tuner::StopIfAsked bound to this run: true (the summary's stop filled) when a callback
+  // stopped it.
+  std::function<bool(const IterationInfo&)> report;
   bool log = true;
   GainVector lo, hi, width;  // search box
   GainVector rho0, x0;  // ρ0 and its search coordinates (x0 is run at ρ0 exactly)
@@ -251,6 +253,186 @@ unsigned Generations(int experiments_left, int population) {
   return static_cast<unsigned>(std::min(experiments_left / population + 2, 1'000'000'000));
 }
 
+// One DoTune's evolution over Run: pagmo's problem, the stream of uniform start points, and the
+// population size and IPOP restarts so far. Evolve* return with reason and message set when pagmo
+// ends on its own, and throw Stop for Run's stops (Explain turns those into reason and message).
+class Evolution {
+ public:
+  Evolution(Run& run, const PagmoTuner::Options& options, const TuneOptions& tune)
+      : run_(run),
+        options_(options),
+        tune_(tune),
+        problem_(*run.problem),
+        prob_(Udp{&run, ToPagmo(run.lo), ToPagmo(run.hi)}),
+        rng_(StreamSeed(tune.seed, kStartStream)),
+        population_(options.population_size > 0
+                        ? options.population_size
+                        : PagmoTuner::DefaultPopulationSize(options.algorithm,
+                                                            problem_.box().size())),
+        display_(DisplayName(options.algorithm)) {}
+
+  // CMA-ES or xNES: ρ0 as the first mean (iteration 0), then IPOP restarts from uniform means
+  // while a run converges and max_restarts allows.
+  void EvolveDistribution() {
+    run_.Begin(1, false);
+    GainVector mean = run_.x0;
+    double mean_value = run_.Evaluate(ToPagmo(run_.x0));
+    for (;;) {
+      // pagmo centres CMA-ES and xNES on the population's best individual: the mean, with
+      // placeholders (never evaluated, overwritten by the first generation) filling the rest.
+      pagmo::population pop(prob_, 0u, AlgorithmSeed(tune_.seed, restarts_));
+      pop.push_back(ToPagmo(mean), {mean_value});
+      for (int i = 1; i < population_; ++i) {
+        pop.push_back(ToPagmo(mean), {std::numeric_limits<double>::max()});
+      }
+      run_.Begin(population_, true);
+      const unsigned generations = Generations(problem_.experiments_left(), population_);
+      const unsigned seed = AlgorithmSeed(tune_.seed, restarts_);
+      try {
+        // ftol = xtol = 0 switch pagmo's own exit tests off: Run's convergence test decides.
+        if (options_.algorithm == PagmoTuner::Algorithm::kCmaes) {
+          const pagmo::cmaes uda(generations, -1, -1, -1, -1, options_.sigma0, 0.0, 0.0,
+                                 /*memory=*/false, /*force_bounds=*/false, seed);
+          uda.evolve(pop);
+        } else {
+          const pagmo::xnes uda(generations, -1, -1, -1, options_.sigma0, 0.0, 0.0,
+                                /*memory=*/false, /*force_bounds=*/false, seed);
+          uda.evolve(pop);
+        }
+        reason = StopReason::kConverged;
+        message = fmt::format("pagmo {} ended its {} generations{}", display_, generations,
+                              RestartNote());
+        return;
+      } catch (const Stop& stop) {
+        if (stop.reason != StopReason::kConverged) throw;
+        if (restarts_ < options_.max_restarts && problem_.experiments_left() > 0) {
+          ++restarts_;
+          // IPOP doubles the population when a generation of the doubled one fits in what is
+          // left; otherwise the restart keeps the size and the budget ends it.
+          if (problem_.experiments_left() >= 2 * population_) population_ *= 2;
+          mean = UniformPoint();  // a new start anywhere in the box
+          mean_value = std::numeric_limits<double>::lowest();  // placeholder: the best
+          continue;
+        }
+        reason = StopReason::kConverged;
+        message = fmt::format(
+            "pagmo {} converged at generation {} (samples within xtol = {} or ftol = {}){}; "
+            "max_restarts = {} reached",
+            display_, run_.iteration - 1, options_.xtol, options_.ftol, RestartNote(),
+            options_.max_restarts);
+        return;
+      }
+    }
+  }
+
+  // SADE or PSO: the initial population (iteration 0: ρ0 and uniform points, every one an
+  // experiment), then pagmo's generations.
+  void EvolvePopulation() {
+    pagmo::population pop(prob_, 0u, AlgorithmSeed(tune_.seed, 0));
+    run_.Begin(population_, false);
+    std::vector<GainVector> initial = {run_.x0};
+    for (int i = 1; i < population_; ++i) initial.push_back(UniformPoint());
+    // Known ahead of their results: run a batch at a time (problem.batch_threads()). The
+    // generations that follow are pagmo's, which evaluates them one at a time.
+    BatchedPoints initial_runs(
+        problem_, [&](int i) { return run_.GainsOf(initial[static_cast<std::size_t>(i)]); },
+        population_);
+    for (const GainVector& x : initial) {
+      GainVector rho;
+      const Trace* trace = nullptr;
+      if (!initial_runs.Next(&rho, &trace)) throw Stop{StopReason::kBudget};
+      pop.push_back(ToPagmo(x), {run_.Account(x, *trace)});
+    }
+    const unsigned generations = Generations(problem_.experiments_left(), population_);
+    const unsigned seed = AlgorithmSeed(tune_.seed, 0);
+    if (options_.algorithm == PagmoTuner::Algorithm::kSade) {
+      const unsigned adaptation =
+          options_.sade_adaptation == PagmoTuner::SadeAdaptation::kJde ? 1u : 2u;
+      const pagmo::sade uda(generations, kSadeVariant, adaptation, 0.0, 0.0, /*memory=*/false,
+                            seed);
+      uda.evolve(pop);
+    } else {
+      const pagmo::pso uda(generations, kPsoOmega, kPsoEta, kPsoEta, kPsoMaxVelocity,
+                           kPsoVariant, PsoTopologyCode(options_.pso_topology), kPsoNeighbours,
+                           /*memory=*/false, seed);
+      uda.evolve(pop);
+    }
+    reason = StopReason::kConverged;
+    message = fmt::format("pagmo {} ended its {} generations", display_, generations);
+  }
+
+  // Reason and message for one of Run's stops; `callback_message` is StopIfAsked's.
+  void Explain(const Stop& stop, const std::string& callback_message) {
+    reason = stop.reason;
+    switch (stop.reason) {
+      case StopReason::kBudget:
+        if (run_.iteration == 0 && population_ > 1 && !DistributionBased(options_.algorithm)) {
+          message = fmt::format(
+              "the budget of {} experiments is spent before the initial population of {} was "
+              "complete ({} evaluated); a smaller tuner.pagmo.population_size fits it",
+              problem_.budget(), population_, run_.in_generation);
+        } else {
+          message = fmt::format("the budget of {} experiments is spent in generation {} ({} of "
+                                "{} individuals evaluated){}",
+                                problem_.budget(), run_.iteration, run_.in_generation,
+                                run_.per_generation, RestartNote());
+        }
+        run_.ReportPartial();
+        break;
+      case StopReason::kCallback:
+        message = callback_message;
+        break;
+      case StopReason::kIterations:
+        message = fmt::format("reached max_iterations = {} generations{}", tune_.max_iterations,
+                              RestartNote());
+        break;
+      default:
+        message = fmt::format("pagmo {} stopped ({})", display_, ToString(stop.reason));
+        break;
+    }
+  }
+
+  const std::string& display() const { return display_; }
+
+  StopReason reason = StopReason::kFailure;
+  std::string message;
+
+ private:
+  GainVector UniformPoint() {
+    const int n = static_cast<int>(run_.lo.size());
+    GainVector x(n);
+    for (int i = 0; i < n; ++i) x[i] = run_.lo[i] + run_.width[i] * rng_.Uniform();
+    return x;
+  }
+
+  std::string RestartNote() const {
+    return DistributionBased(options_.algorithm)
+               ? fmt::format(" ({} IPOP restart{}, population {})", restarts_,
+                             restarts_ == 1 ? "" : "s", population_)
+               : std::string();
+  }
+
+  static unsigned PsoTopologyCode(PagmoTuner::PsoTopology topology) {
+    switch (topology) {
+      case PagmoTuner::PsoTopology::kGbest: return 1u;
+      case PagmoTuner::PsoTopology::kLbest: return 2u;
+      case PagmoTuner::PsoTopology::kVonNeumann: return 3u;
+      case PagmoTuner::PsoTopology::kAdaptiveRandom: return 4u;
+    }
+    return 2u;
+  }
+
+  Run& run_;
+  const PagmoTuner::Options& options_;
+  const TuneOptions& tune_;
+  Problem& problem_;
+  const pagmo::problem prob_;
+  Random rng_;
+  int population_;
+  int restarts_ = 0;
+  const std::string display_;
+};
+
 }  // namespace
 
 const std::vector<std::pair<std::string, PagmoTuner::Algorithm>>& PagmoTuner::Algorithms() {
@@ -330,15 +512,14 @@ std::string PagmoTuner::name() const { return NameOf(options_.algorithm); }
 
 void PagmoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
                         TuneSummary* summary) {
-  const Algorithm algorithm = options_.algorithm;
   const GainBox& box = problem.box();
-  const int n = box.size();
   const bool log = options_.log_gains;
-
   Run run;
   run.problem = &problem;
   run.options = &options;
-  run.report = [&](const IterationInfo& info) { return ReportIteration(options, info, summary); };
+  run.report = [&](const IterationInfo& info) {
+    return StopIfAsked(options, info, summary, "generation", info.iteration);
+  };
   run.log = log;
   run.lo = box.SearchLower(log);
   run.hi = box.SearchUpper(log);
@@ -346,162 +527,26 @@ void PagmoTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOpti
   run.rho0 = rho0;
   run.xtol = options_.xtol;
   run.ftol = options_.ftol;
-  const GainVector x0 = box.ToSearch(rho0, log).cwiseMax(run.lo).cwiseMin(run.hi);
-  run.x0 = x0;
-  run.recommend_mean = DistributionBased(algorithm);
+  run.x0 = box.ToSearch(rho0, log).cwiseMax(run.lo).cwiseMin(run.hi);
+  run.recommend_mean = DistributionBased(options_.algorithm);
 
-  Udp udp;
-  udp.run = &run;
-  udp.lb = ToPagmo(run.lo);
-  udp.ub = ToPagmo(run.hi);
-  const pagmo::problem prob(udp);
-
-  Random rng(StreamSeed(options.seed, kStartStream));
-  auto uniform_point = [&]() {
-    GainVector x(n);
-    for (int i = 0; i < n; ++i) x[i] = run.lo[i] + run.width[i] * rng.Uniform();
-    return x;
-  };
-
-  int population = options_.population_size > 0 ? options_.population_size
-                                                : DefaultPopulationSize(algorithm, n);
-  int restarts = 0;
-  StopReason reason = StopReason::kFailure;
-  std::string message;
-  const std::string display = DisplayName(algorithm);
-  auto restart_note = [&]() {
-    return DistributionBased(algorithm)
-               ? fmt::format(" ({} IPOP restart{}, population {})", restarts,
-                             restarts == 1 ? "" : "s", population)
-               : std::string();
-  };
-
+  Evolution evolution(run, options_, options);
   try {
-    if (DistributionBased(algorithm)) {
-      // Iteration 0: ρ0, the first distribution's mean.
-      run.Begin(1, false);
-      GainVector mean = x0;
-      double mean_value = run.Evaluate(ToPagmo(x0));
-      for (;;) {
-        // pagmo centres CMA-ES and xNES on the population's best individual: the mean, with
-        // placeholders (never evaluated, overwritten by the first generation) filling the rest.
-        pagmo::population pop(prob, 0u, AlgorithmSeed(options.seed, restarts));
-        pop.push_back(ToPagmo(mean), {mean_value});
-        for (int i = 1; i < population; ++i) {
-          pop.push_back(ToPagmo(mean), {std::numeric_limits<double>::max()});
-        }
-        run.Begin(population, true);
-        const unsigned generations = Generations(problem.experiments_left(), population);
-        const unsigned seed = AlgorithmSeed(options.seed, restarts);
-        try {
-          // ftol = xtol = 0 switch pagmo's own exit tests off: Run's convergence test decides.
-          if (algorithm == Algorithm::kCmaes) {
-            const pagmo::cmaes uda(generations, -1, -1, -1, -1, options_.sigma0, 0.0, 0.0,
-                                   /*memory=*/false, /*force_bounds=*/false, seed);
-            uda.evolve(pop);
-          } else {
-            const pagmo::xnes uda(generations, -1, -1, -1, options_.sigma0, 0.0, 0.0,
-                                  /*memory=*/false, /*force_bounds=*/false, seed);
-            uda.evolve(pop);
-          }
-          reason = StopReason::kConverged;
-          message = fmt::format("pagmo {} ended its {} generations{}", display, generations,
-                                restart_note());
-          break;
-        } catch (const Stop& stop) {
-          if (stop.reason != StopReason::kConverged) throw;
-          if (restarts < options_.max_restarts && problem.experiments_left() > 0) {
-            ++restarts;
-            // IPOP doubles the population when a generation of the doubled one fits in what is
-            // left; otherwise the restart keeps the size and the budget ends it.
-            if (problem.experiments_left() >= 2 * population) population *= 2;
-            mean = uniform_point();  // a new start anywhere in the box
-            mean_value = std::numeric_limits<double>::lowest();  // placeholder: the best
-            continue;
-          }
-          reason = StopReason::kConverged;
-          message = fmt::format(
-              "pagmo {} converged at generation {} (samples within xtol = {} or ftol = {}){}; "
-              "max_restarts = {} reached",
-              display, run.iteration - 1, options_.xtol, options_.ftol, restart_note(),
-              options_.max_restarts);
-          break;
-        }
-      }
+    if (DistributionBased(options_.algorithm)) {
+      evolution.EvolveDistribution();
     } else {
-      // Iteration 0: the initial population, ρ0 and uniform points, every one an experiment.
-      pagmo::population pop(prob, 0u, AlgorithmSeed(options.seed, 0));
-      run.Begin(population, false);
-      std::vector<GainVector> initial = {x0};
-      for (int i = 1; i < population; ++i) initial.push_back(uniform_point());
-      // Known ahead of their results: run a batch at a time (problem.batch_threads()). The
-      // generations that follow are pagmo's, which evaluates them one at a time.
-      BatchedPoints initial_runs(
-          problem, [&](int i) { return run.GainsOf(initial[static_cast<std::size_t>(i)]); },
-          population);
-      for (const GainVector& x : initial) {
-        GainVector rho;
-        const Trace* trace = nullptr;
-        if (!initial_runs.Next(&rho, &trace)) throw Stop{StopReason::kBudget};
-        pop.push_back(ToPagmo(x), {run.Account(x, *trace)});
-      }
-      const unsigned generations = Generations(problem.experiments_left(), population);
-      const unsigned seed = AlgorithmSeed(options.seed, 0);
-      if (algorithm == Algorithm::kSade) {
-        const unsigned adaptation = options_.sade_adaptation == SadeAdaptation::kJde ? 1u : 2u;
-        const pagmo::sade uda(generations, kSadeVariant, adaptation, 0.0, 0.0, /*memory=*/false,
-                              seed);
-        uda.evolve(pop);
-      } else {
-        unsigned topology = 2u;
-        switch (options_.pso_topology) {
-          case PsoTopology::kGbest: topology = 1u; break;
-          case PsoTopology::kLbest: topology = 2u; break;
-          case PsoTopology::kVonNeumann: topology = 3u; break;
-          case PsoTopology::kAdaptiveRandom: topology = 4u; break;
-        }
-        const pagmo::pso uda(generations, kPsoOmega, kPsoEta, kPsoEta, kPsoMaxVelocity,
-                             kPsoVariant, topology, kPsoNeighbours, /*memory=*/false, seed);
-        uda.evolve(pop);
-      }
-      reason = StopReason::kConverged;
-      message = fmt::format("pagmo {} ended its {} generations", display, generations);
+      evolution.EvolvePopulation();
     }
   } catch (const Stop& stop) {
-    reason = stop.reason;
-    switch (stop.reason) {
-      case StopReason::kBudget:
-        if (run.iteration == 0 && population > 1 && !DistributionBased(algorithm)) {
-          message = fmt::format(
-              "the budget of {} experiments is spent before the initial population of {} was "
-              "complete ({} evaluated); a smaller tuner.pagmo.population_size fits it",
-              problem.budget(), population, run.in_generation);
-        } else {
-          message = fmt::format("the budget of {} experiments is spent in generation {} ({} of "
-                                "{} individuals evaluated){}",
-                                problem.budget(), run.iteration, run.in_generation,
-                                run.per_generation, restart_note());
-        }
-        run.ReportPartial();
-        break;
-      case StopReason::kCallback:
-        message = fmt::format("a callback stopped the run at generation {}", run.iteration - 1);
-        break;
-      case StopReason::kIterations:
-        message = fmt::format("reached max_iterations = {} generations{}", options.max_iterations,
-                              restart_note());
-        break;
-      default:
-        message = fmt::format("pagmo {} stopped ({})", display, ToString(stop.reason));
-        break;
-    }
+    evolution.Explain(stop, summary->message);
   } catch (const std::exception& e) {
-    reason = StopReason::kFailure;
-    message = fmt::format("pagmo {} failed in generation {}: {}", display, run.iteration, e.what());
+    evolution.reason = StopReason::kFailure;
+    evolution.message = fmt::format("pagmo {} failed in generation {}: {}", evolution.display(),
+                                    run.iteration, e.what());
   }
 
-  summary->reason = reason;
-  summary->message = message;
+  summary->reason = evolution.reason;
+  summary->message = evolution.message;
   summary->final_rho = run.has_best() ? run.best_rho() : rho0;
 }
 

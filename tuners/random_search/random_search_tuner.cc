@@ -58,11 +58,7 @@ void RandomSearchTuner::DoTune(Problem& problem, const GainVector& rho0,
     info.parts = problem.Parts(*trace);
     if (i > 0) info.step = rho - last_rho;
     last_rho = rho;
-    if (ReportIteration(options, info, summary)) {
-      summary->reason = StopReason::kCallback;
-      summary->message = fmt::format("a callback stopped the run at sample {}", i);
-      break;
-    }
+    if (StopIfAsked(options, info, summary, "sample", i)) break;
   }
   // A random sample is not an iterate; the best one is where this search "ends".
   summary->final_rho = problem.best_rho().allFinite() ? problem.best_rho() : rho0;

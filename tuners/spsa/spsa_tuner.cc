@@ -44,106 +44,79 @@ SpsaTuner::SpsaTuner(const Options& options) : options_(options) {
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
 }
 
-void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
-                       TuneSummary* summary) {
-  const GainBox& box = problem.box();
-  const int n = box.size();
-  const GainVector lo = box.SearchLower(true);  // log ρ for log-scale gains, else ρ
-  const GainVector hi = box.SearchUpper(true);
-  auto project = [&](const GainVector& theta) -> GainVector {
-    return theta.cwiseMax(lo).cwiseMin(hi);
-  };
+// One run's state: the search space θ (log ρ for log-scale gains, else ρ), the gain sequences'
+// constants, the perturbation draws, and what the gradient sees of a failed experiment.
+struct SpsaTuner::Run {
+  Run(Problem& problem, const TuneOptions& options, TuneSummary* summary)
+      : problem(problem),
+        options(options),
+        summary(summary),
+        lo(problem.box().SearchLower(true)),
+        hi(problem.box().SearchUpper(true)),
+        rng(StreamSeed(options.seed, kPerturbationStream)) {}
+
+  GainVector Project(const GainVector& point) const { return point.cwiseMax(lo).cwiseMin(hi); }
   // exp(log ub) may round just above ub.
-  auto to_rho = [&](const GainVector& theta) -> GainVector { return box.FromSearch(theta, true); };
+  GainVector ToRho(const GainVector& point) const { return problem.box().FromSearch(point, true); }
 
-  const int per_iteration = options_.measure_J ? 3 : 2;
-  const double expected_iterations =
-      static_cast<double>(std::min(options.budget, problem.experiments_left())) / per_iteration;
-  const double A = options_.A >= 0 ? options_.A : 0.1 * expected_iterations;
-  double a = options_.a;
-
-  Random rng(StreamSeed(options.seed, kPerturbationStream));
-  double worst_finite_J = -std::numeric_limits<double>::infinity();
-  auto for_gradient = [&](double J) {
+  // J as the gradient sees it: a failed experiment (J = +∞) counts as 10 × the worst finite J
+  // seen, so the step leads away from it.
+  double ForGradient(double J) {
     if (std::isfinite(J)) {
       worst_finite_J = std::max(worst_finite_J, J);
       return J;
     }
     return std::isfinite(worst_finite_J) ? kPenaltyFactor * std::max(worst_finite_J, 0.0)
                                          : kPenaltyBeforeFiniteJ;
-  };
-
-  auto budget_spent = [&](int k) {
-    summary->reason = StopReason::kBudget;
-    summary->message =
-        fmt::format("the budget of {} experiments is spent in iteration {}", problem.budget(), k);
-  };
-
-  Trace trace;
-  GainVector theta = project(box.ToSearch(rho0, true));
-  summary->final_rho = to_rho(theta);
-
-  // Iteration 0: the initial point.
-  problem.Recommend(summary->final_rho);  // SPSA hands over its iterate
-  {
-    IterationInfo info;
-    info.iteration = 0;
-    info.rho = summary->final_rho;
-    info.J = std::numeric_limits<double>::quiet_NaN();
-    info.parts = {info.J, info.J};
-    if (options_.measure_J) {
-      if (!problem.Run(info.rho, &trace)) return budget_spent(0);
-      info.J = problem.Cost(trace);
-      info.parts = problem.Parts(trace);
-      for_gradient(info.J);
-    }
-    info.experiments = problem.experiments_used();
-    if (ReportIteration(options, info, summary)) {
-      summary->reason = StopReason::kCallback;
-      summary->message = "a callback stopped the run at iteration 0";
-      return;
-    }
   }
 
+  // Ends the run on the Problem's refusal; false, so that a step can `return BudgetSpent(k)`.
+  bool BudgetSpent(int iteration) {
+    summary->reason = StopReason::kBudget;
+    summary->message = fmt::format("the budget of {} experiments is spent in iteration {}",
+                                   problem.budget(), iteration);
+    return false;
+  }
+
+  Problem& problem;
+  const TuneOptions& options;
+  TuneSummary* summary;
+  const GainVector lo, hi;  // the box in θ
+  Random rng;
+  double A = 0.0, a = 0.0, c = 0.0;  // of a_k = a/(k+1+A)^α and c_k = c/(k+1)^γ
+  double worst_finite_J = -std::numeric_limits<double>::infinity();
+  Trace trace;
+  GainVector theta;  // θ_k
+};
+
+void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptions& options,
+                       TuneSummary* summary) {
+  Run run(problem, options, summary);
+  const int per_iteration = options_.measure_J ? 3 : 2;
+  const double expected_iterations =
+      static_cast<double>(std::min(options.budget, problem.experiments_left())) / per_iteration;
+  run.A = options_.A >= 0 ? options_.A : 0.1 * expected_iterations;
+  run.a = options_.a;
   // Noise (Spall's guideline, c about the noise level): the difference J+ − J− over 2c carries
   // noise ≈ σ_J/(√2 c) and bias ∝ c², balanced at c ≈ (σ_J/J)^(1/3); c is raised to that once
   // the first pair has measured the noise level (docs/tuners.md, "Noise").
-  double c = options_.c;
+  run.c = options_.c;
+
+  run.theta = run.Project(problem.box().ToSearch(rho0, true));
+  summary->final_rho = run.ToRho(run.theta);
+  problem.Recommend(summary->final_rho);  // SPSA hands over its iterate
+  IterationInfo initial;
+  initial.iteration = 0;
+  initial.rho = summary->final_rho;
+  if (!ReportIterate(run, initial)) return;
+
   for (int k = 0;; ++k) {
-    const double ck = c / std::pow(k + 1.0, options_.gamma);
-    GainVector delta(n);
-    for (int i = 0; i < n; ++i) delta[i] = (rng.NextU64() >> 63) != 0 ? 1.0 : -1.0;
-    const GainVector plus = project(theta + ck * delta);
-    const GainVector minus = project(theta - ck * delta);
-
-    if (!problem.Run(to_rho(plus), &trace)) return budget_spent(k + 1);
-    const double J_plus = for_gradient(problem.Cost(trace));
-    if (!problem.Run(to_rho(minus), &trace)) return budget_spent(k + 1);
-    const double J_minus = for_gradient(problem.Cost(trace));
-    if (k == 0 && problem.noisy()) c = std::max(c, std::cbrt(problem.RelativeCostNoise(trace)));
-
-    GainVector g(n);  // ĝ in log coordinates
-    for (int i = 0; i < n; ++i) {
-      const double d = plus[i] - minus[i];
-      // d = 0 only if the box is narrower than rounding; no information on that coordinate.
-      g[i] = d != 0.0 ? (J_plus - J_minus) / d : 0.0;
-    }
-    if (k == 0 && a <= 0) {
-      // Spall's rule with one gradient estimate: the first step is about first_step per
-      // coordinate. A zero or non-finite estimate says nothing of scale: assume |ĝ| = 1.
-      const double mean_abs = g.cwiseAbs().mean();
-      const double scale = std::isfinite(mean_abs) && mean_abs > 0 ? mean_abs : 1.0;
-      a = options_.first_step * std::pow(1.0 + A, options_.alpha) / scale;
-    }
-    const double ak = a / std::pow(k + 1.0 + A, options_.alpha);
-    GainVector step = -ak * g;
-    for (int i = 0; i < n; ++i) {
-      if (!std::isfinite(step[i])) step[i] = 0.0;
-      step[i] = std::clamp(step[i], -options_.max_log_step, options_.max_log_step);
-    }
-    const GainVector rho_before = to_rho(theta);
-    theta = project(theta + step);
-    const GainVector rho = to_rho(theta);
+    GainVector g;  // ĝ in θ
+    if (!EstimateGradient(run, k, &g)) return;
+    const GainVector step = Step(run, k, g);
+    const GainVector rho_before = run.ToRho(run.theta);
+    run.theta = run.Project(run.theta + step);
+    const GainVector rho = run.ToRho(run.theta);
     summary->final_rho = rho;
     problem.Recommend(rho);
 
@@ -153,21 +126,64 @@ void SpsaTuner::DoTune(Problem& problem, const GainVector& rho0, const TuneOptio
     info.step = rho - rho_before;
     // dJ/dρ_i = dJ/dθ_i / ρ_i, so the reported gradient is in the gains' own units.
     info.gradient = GainVector(g.cwiseQuotient(rho_before));
-    info.J = std::numeric_limits<double>::quiet_NaN();
-    info.parts = {info.J, info.J};
-    if (options_.measure_J) {
-      if (!problem.Run(rho, &trace)) return budget_spent(k + 1);
-      info.J = problem.Cost(trace);
-      info.parts = problem.Parts(trace);
-      for_gradient(info.J);
-    }
-    info.experiments = problem.experiments_used();
-    if (ReportIteration(options, info, summary)) {
-      summary->reason = StopReason::kCallback;
-      summary->message = fmt::format("a callback stopped the run at iteration {}", k + 1);
-      return;
-    }
+    if (!ReportIterate(run, info)) return;
   }
+}
+
+bool SpsaTuner::ReportIterate(Run& run, IterationInfo info) const {
+  info.J = std::numeric_limits<double>::quiet_NaN();
+  info.parts = {info.J, info.J};
+  if (options_.measure_J) {
+    if (!run.problem.Run(info.rho, &run.trace)) return run.BudgetSpent(info.iteration);
+    info.J = run.problem.Cost(run.trace);
+    info.parts = run.problem.Parts(run.trace);
+    run.ForGradient(info.J);
+  }
+  info.experiments = run.problem.experiments_used();
+  return !StopIfAsked(run.options, info, run.summary, "iteration", info.iteration);
+}
+
+bool SpsaTuner::EstimateGradient(Run& run, int k, GainVector* g) const {
+  const int n = static_cast<int>(run.theta.size());
+  const double ck = run.c / std::pow(k + 1.0, options_.gamma);
+  GainVector delta(n);
+  for (int i = 0; i < n; ++i) delta[i] = (run.rng.NextU64() >> 63) != 0 ? 1.0 : -1.0;
+  const GainVector plus = run.Project(run.theta + ck * delta);
+  const GainVector minus = run.Project(run.theta - ck * delta);
+
+  Problem& problem = run.problem;
+  if (!problem.Run(run.ToRho(plus), &run.trace)) return run.BudgetSpent(k + 1);
+  const double J_plus = run.ForGradient(problem.Cost(run.trace));
+  if (!problem.Run(run.ToRho(minus), &run.trace)) return run.BudgetSpent(k + 1);
+  const double J_minus = run.ForGradient(problem.Cost(run.trace));
+  if (k == 0 && problem.noisy()) {
+    run.c = std::max(run.c, std::cbrt(problem.RelativeCostNoise(run.trace)));
+  }
+
+  g->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double d = plus[i] - minus[i];
+    // d = 0 only if the box is narrower than rounding; no information on that coordinate.
+    (*g)[i] = d != 0.0 ? (J_plus - J_minus) / d : 0.0;
+  }
+  return true;
+}
+
+GainVector SpsaTuner::Step(Run& run, int k, const GainVector& g) const {
+  if (k == 0 && run.a <= 0) {
+    // Spall's rule with one gradient estimate: the first step is about first_step per
+    // coordinate. A zero or non-finite estimate says nothing of scale: assume |ĝ| = 1.
+    const double mean_abs = g.cwiseAbs().mean();
+    const double scale = std::isfinite(mean_abs) && mean_abs > 0 ? mean_abs : 1.0;
+    run.a = options_.first_step * std::pow(1.0 + run.A, options_.alpha) / scale;
+  }
+  const double ak = run.a / std::pow(k + 1.0 + run.A, options_.alpha);
+  GainVector step = -ak * g;
+  for (int i = 0; i < step.size(); ++i) {
+    if (!std::isfinite(step[i])) step[i] = 0.0;
+    step[i] = std::clamp(step[i], -options_.max_log_step, options_.max_log_step);
+  }
+  return step;
 }
 
 }  // namespace tunebench

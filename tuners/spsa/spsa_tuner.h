@@ -61,6 +61,15 @@ class SpsaTuner final : public Tuner {
               TuneSummary* summary) override;
 
  private:
+  struct Run;  // one run's state (spsa_tuner.cc)
+  // Measures J(θ_k) when measure_J and reports the iteration; false when the run ends (budget
+  // or a callback).
+  bool ReportIterate(Run& run, IterationInfo info) const;
+  // Draws Δ_k and measures J(θ±): ĝ_k in *g; false when the budget is spent.
+  bool EstimateGradient(Run& run, int k, GainVector* g) const;
+  // −clip(a_k ĝ_k), choosing a at k = 0 when options_.a <= 0.
+  GainVector Step(Run& run, int k, const GainVector& g) const;
+
   Options options_;
 };
 

@@ -1,4 +1,4 @@
-#include "experiments/studies/landscape.h"
+#include "experiments/suite/landscape.h"
 
 #include <unistd.h>
 
