@@ -18,7 +18,7 @@
 //
 //   ./build/bench/tunebench_bench --benchmark_filter='Kdl' --benchmark_repetitions=7
 //       --benchmark_enable_random_interleaving=true --benchmark_report_aggregates_only=true
-//   (one command)
+//   (one command; the two lines above are one)
 //
 // Each benchmark reports kdl_calls (Dynamics calls per experiment). Compare ratios of one run.
 #include <cmath>

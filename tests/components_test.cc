@@ -184,7 +184,7 @@ class CompassTuner final : public Tuner {
       info.experiments = problem.experiments_used();
       info.rho = best;
       info.J = best_J;
-      if (ReportIteration(options, info, summary)) return Stop(summary, StopReason::kCallback);
+      if (StopIfAsked(options, info, summary, "iteration", iteration)) return;
     }
   }
 

@@ -42,90 +42,115 @@ void ParseComparisonShard(const std::string& text, int* shard, int* num_shards) 
   *num_shards = std::stoi(n);
 }
 
+// `compare`'s command line: the study's options and the flags that adjust the config.
+struct CompareFlags {
+  CompareOptions options;
+  std::string config_path;
+  std::vector<std::string> tuners;
+  std::string instances;
+  int repetitions = 0, budget = 0;
+  std::string reference;  // a reference file instead of the shipped one
+  std::string shard;      // "K/N"
+};
+
+void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
+  CompareOptions& options = flags->options;
+  cmd->add_option("--config", flags->config_path, "TOML config ([compare], [tuner.*]; without --suite "
+                                                  "or --problems also the problem itself)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--suite", options.suite,
+                  "a named suite: default | quick | paper (`tunebench problems`); it sets "
+                  "repetitions and budget unless --repetitions / --budget");
+  cmd->add_option("--problems", options.problems, "named problems (`tunebench problems`)")->delimiter(',');
+  cmd->add_option("--instances", flags->instances, "instances of each problem, e.g. 1-5 or 1,3 (default: the suite's, or 1)");
+  cmd->add_option("--tuners", flags->tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
+      ->delimiter(',');
+  cmd->add_option("--repetitions", flags->repetitions, "overrides compare.repetitions")
+      ->check(CLI::Range(1, kMaxCompareRepetitions));
+  cmd->add_option("--budget", flags->budget, "overrides compare.budget (experiments per run) and a suite's "
+                                             "budget per gain")
+      ->check(CLI::Range(1, kMaxCompareBudget));
+  cmd->add_option("--budget-per-gain", options.budget_per_gain,
+                  "each instance's budget = this × its number of gains (COCO's scaling; the default "
+                  "suite's 50)")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_flag("--noise", options.noise,
+                "without --suite/--problems: measurement noise of compare.noise_fraction × RMS(y)");
+  cmd->add_option("--threads", options.threads, "worker threads (0: all cores)")
+      ->check(CLI::Range(0, 1024));
+  cmd->add_option("--out", options.out_dir, "output folder")->capture_default_str();
+  cmd->add_option("--truth-dir", options.truth_dir, "ground-truth cache folder")->capture_default_str();
+  cmd->add_flag("--refresh-truth", options.refresh_truth, "recompute locally cached references");
+  cmd->add_option("--reference", flags->reference, "grade on this reference file instead of the shipped one "
+                                                   "(`tunebench reference build` writes one)");
+  cmd->add_option("--shard", flags->shard, "K/N: run only the runs with index ≡ K (mod N) and write them "
+                                           "raw to --out (shard_runs.json), for a cluster");
+  cmd->add_option("--merge", options.merge_dirs,
+                  "grade the shards' folders together (the same flags and config as the shards)")
+      ->delimiter(',');
+  cmd->add_flag("!--no-figures", options.figures, "write the CSVs and summary only");
+}
+
+// The config with the flags applied; a suite sets repetitions, budget and (unless a budget is
+// given) its budget per gain.
+Config CompareConfig(CompareFlags* flags) {
+  CompareOptions& options = flags->options;
+  Config config = flags->config_path.empty() ? Config{} : LoadConfig(flags->config_path);
+  if (!flags->tuners.empty()) config.compare.tuners = flags->tuners;
+  if (!options.suite.empty()) {  // the suite's repetitions and budget, unless given
+    const SuiteSelection suite = FindSuite(options.suite);
+    config.compare.repetitions = suite.repetitions;
+    config.compare.budget = suite.budget;
+    if (options.budget_per_gain == 0 && flags->budget == 0) options.budget_per_gain = suite.budget_per_gain;
+  }
+  if (flags->budget > 0 && options.budget_per_gain > 0 && options.suite.empty()) {
+    throw ConfigError("--budget and --budget-per-gain go apart: one fixed budget, or one per gain");
+  }
+  if (flags->repetitions > 0) config.compare.repetitions = flags->repetitions;
+  if (flags->budget > 0) config.compare.budget = flags->budget;
+  return config;
+}
+
+// The study's options from the flags; ConfigError for flags that go apart.
+void ResolveCompareOptions(CompareFlags* flags) {
+  CompareOptions& options = flags->options;
+  if (!flags->instances.empty()) options.instances = ParseInstances(flags->instances);
+  if (!flags->shard.empty()) ParseComparisonShard(flags->shard, &options.shard, &options.num_shards);
+  if (options.num_shards > 1 && !options.merge_dirs.empty()) {
+    throw ConfigError("--shard and --merge go apart: run the shards, then merge their folders");
+  }
+  if (options.noise && (!options.suite.empty() || !options.problems.empty())) {
+    throw ConfigError("--noise applies to the config's own problem; a suite has its noisy problems "
+                      "(e.g. paper-noise-low)");
+  }
+  if (!options.instances.empty() && options.suite.empty() && options.problems.empty()) {
+    throw ConfigError("--instances needs --suite or --problems");
+  }
+}
+
+int RunCompareCommand(CompareFlags* flags) {
+  Config config = CompareConfig(flags);
+  ResolveCompareOptions(flags);
+  Validate(config);
+  if (!flags->reference.empty()) UseReferenceFile(flags->reference);
+  // Before any work: a folder we cannot write is found now, not after the runs.
+  CheckOutputDir(flags->options.out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
+                                          "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
+                                          "SUMMARY.md", "manifest.json", "shard_runs.json"});
+  return RunCompare(config, flags->options);
+}
+
 }  // namespace
 
 void RegisterCompareCommand(CLI::App& app, int* exit_code) {
-  auto options = std::make_shared<CompareOptions>();
-  auto config_path = std::make_shared<std::string>();
-  auto tuners = std::make_shared<std::vector<std::string>>();
-  auto instances = std::make_shared<std::string>();
-  auto repetitions = std::make_shared<int>(0);
-  auto budget = std::make_shared<int>(0);
+  auto flags = std::make_shared<CompareFlags>();
   CLI::App* cmd = app.add_subcommand(
       "compare", "Benchmark tuners on a suite of tuning problems (or the config's one problem), "
                  "graded the way COCO and Nevergrad do: the recommendation's noise-free J on "
                  "each instance's fixed, shipped reference scale; ERT, runtime ECDFs over 51 "
                  "targets, fixed-budget views, rankings on common ground, what tuning costs the plant.");
-  cmd->add_option("--config", *config_path, "TOML config ([compare], [tuner.*]; without --suite "
-                                            "or --problems also the problem itself)")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--suite", options->suite,
-                  "a named suite: default | quick | paper (`tunebench problems`); it sets "
-                  "repetitions and budget unless --repetitions / --budget");
-  cmd->add_option("--problems", options->problems, "named problems (`tunebench problems`)")->delimiter(',');
-  cmd->add_option("--instances", *instances, "instances of each problem, e.g. 1-5 or 1,3 (default: the suite's, or 1)");
-  cmd->add_option("--tuners", *tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
-      ->delimiter(',');
-  cmd->add_option("--repetitions", *repetitions, "overrides compare.repetitions")
-      ->check(CLI::Range(1, kMaxCompareRepetitions));
-  cmd->add_option("--budget", *budget, "overrides compare.budget (experiments per run) and a suite's "
-                                       "budget per gain")
-      ->check(CLI::Range(1, kMaxCompareBudget));
-  cmd->add_option("--budget-per-gain", options->budget_per_gain,
-                  "each instance's budget = this × its number of gains (COCO's scaling; the default "
-                  "suite's 50)")
-      ->check(CLI::Range(1, 100000));
-  cmd->add_flag("--noise", options->noise,
-                "without --suite/--problems: measurement noise of compare.noise_fraction × RMS(y)");
-  cmd->add_option("--threads", options->threads, "worker threads (0: all cores)")
-      ->check(CLI::Range(0, 1024));
-  cmd->add_option("--out", options->out_dir, "output folder")->capture_default_str();
-  cmd->add_option("--truth-dir", options->truth_dir, "ground-truth cache folder")->capture_default_str();
-  cmd->add_flag("--refresh-truth", options->refresh_truth, "recompute locally cached references");
-  auto reference = std::make_shared<std::string>();
-  cmd->add_option("--reference", *reference, "grade on this reference file instead of the shipped one "
-                                             "(`tunebench reference build` writes one)");
-  auto shard = std::make_shared<std::string>();
-  cmd->add_option("--shard", *shard, "K/N: run only the runs with index ≡ K (mod N) and write them "
-                                     "raw to --out (shard_runs.json), for a cluster");
-  cmd->add_option("--merge", options->merge_dirs,
-                  "grade the shards' folders together (the same flags and config as the shards)")
-      ->delimiter(',');
-  cmd->add_flag("!--no-figures", options->figures, "write the CSVs and summary only");
-  cmd->callback([=] {
-    Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
-    if (!tuners->empty()) config.compare.tuners = *tuners;
-    if (!options->suite.empty()) {  // the suite's repetitions and budget, unless given
-      const SuiteSelection suite = FindSuite(options->suite);
-      config.compare.repetitions = suite.repetitions;
-      config.compare.budget = suite.budget;
-      if (options->budget_per_gain == 0 && *budget == 0) options->budget_per_gain = suite.budget_per_gain;
-    }
-    if (*budget > 0 && options->budget_per_gain > 0 && options->suite.empty()) {
-      throw ConfigError("--budget and --budget-per-gain go apart: one fixed budget, or one per gain");
-    }
-    if (*repetitions > 0) config.compare.repetitions = *repetitions;
-    if (*budget > 0) config.compare.budget = *budget;
-    if (!instances->empty()) options->instances = ParseInstances(*instances);
-    if (!shard->empty()) ParseComparisonShard(*shard, &options->shard, &options->num_shards);
-    if (options->num_shards > 1 && !options->merge_dirs.empty()) {
-      throw ConfigError("--shard and --merge go apart: run the shards, then merge their folders");
-    }
-    if (options->noise && (!options->suite.empty() || !options->problems.empty())) {
-      throw ConfigError("--noise applies to the config's own problem; a suite has its noisy problems "
-                        "(e.g. paper-noise-low)");
-    }
-    if (!options->instances.empty() && options->suite.empty() && options->problems.empty()) {
-      throw ConfigError("--instances needs --suite or --problems");
-    }
-    Validate(config);
-    if (!reference->empty()) UseReferenceFile(*reference);
-    // Before any work: a folder we cannot write is found now, not after the runs.
-    CheckOutputDir(options->out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
-                                      "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
-                                      "SUMMARY.md", "manifest.json", "shard_runs.json"});
-    *exit_code = RunCompare(config, *options);
-  });
+  AddCompareOptions(cmd, flags.get());
+  cmd->callback([flags, exit_code] { *exit_code = RunCompareCommand(flags.get()); });
 }
 
 namespace {

@@ -108,68 +108,51 @@ InstanceReference BuildOrKeep(const BuildJob& job, const std::vector<InstanceRef
   return entry;
 }
 
-void RegisterBuild(CLI::App& parent, int* exit_code) {
-  auto problems = std::make_shared<std::vector<std::string>>();
-  auto instances = std::make_shared<std::string>("1-15");
-  auto version = std::make_shared<std::string>();
-  auto out = std::make_shared<std::string>();
-  auto keep = std::make_shared<std::string>();
-  auto rekey = std::make_shared<bool>(false);
-  auto threads = std::make_shared<int>(0);
-  auto campaign = std::make_shared<ReferenceCampaignOptions>();
-  CLI::App* cmd = parent.add_subcommand(
-      "build", "Run the reference campaign (J_ref design; grid or multi-start BOBYQA, DIRECT-L, "
-               "IPOP-CMA-ES, each polished by BOBYQA) on base problems' instances, one instance "
-               "per core, and write a reference file.");
-  cmd->add_option("--problems", *problems, "base problems (default: every noise-free problem)")->delimiter(',');
-  cmd->add_option("--instances", *instances, "instances, e.g. 1-15")->capture_default_str();
-  cmd->add_option("--version", *version, "the new reference version, e.g. v2")->required();
-  cmd->add_option("--out", *out, "the reference file to write")->required();
-  cmd->add_option("--keep", *keep, "an earlier reference file: its entries whose instance (number and "
-                                   "key) still matches are kept, not recomputed, and its entries of "
-                                   "other problems or instances are carried over");
-  cmd->add_flag("--rekey", *rekey, "with --keep: also keep an entry of the same problem and instance "
-                                   "under another key when every J it stores reproduces bit for bit "
-                                   "(the key's form changed, the instance did not); it gets the new key");
-  cmd->add_option("--threads", *threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
-  cmd->add_option("--direct-budget-per-gain", campaign->direct_budget_per_gain, "DIRECT-L's experiments per gain")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
-  cmd->add_option("--cmaes-budget-per-gain", campaign->cmaes_budget_per_gain, "IPOP-CMA-ES's experiments per gain")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
-  cmd->add_option("--polish-budget-per-gain", campaign->polish_budget_per_gain, "each polish's experiments per gain")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
-  cmd->add_option("--grid-points", campaign->grid_points, "2-D: the log grid's points per axis")
-      ->check(CLI::Range(3, 2000))->capture_default_str();
-  cmd->callback([=] {
-    CheckVersion(*version);
-    CheckOutputFile(*out);
-    std::vector<std::string> names = *problems;
-    if (names.empty()) {
-      for (const BenchmarkProblem& p : BenchmarkProblems()) {
-        if (p.base == p.name) names.push_back(p.name);
-      }
+// What `reference build` is asked for.
+struct BuildRequest {
+  std::vector<std::string> problems;
+  std::string instances = "1-15";
+  std::string version, out, keep;
+  bool rekey = false;
+  int threads = 0;
+  ReferenceCampaignOptions campaign;
+};
+
+// The problems named, or by default every noise-free (base) problem.
+std::vector<std::string> BuildProblems(const std::vector<std::string>& named) {
+  std::vector<std::string> names = named;
+  if (names.empty()) {
+    for (const BenchmarkProblem& p : BenchmarkProblems()) {
+      if (p.base == p.name) names.push_back(p.name);
     }
-    const std::vector<int> list = ParseInstances(*instances);
-    std::vector<InstanceReference> kept;
-    if (!keep->empty()) {
-      std::string old_version;
-      kept = ReadFile(*keep, &old_version);
-    }
-    std::vector<BuildJob> jobs;
-    for (const std::string& name : names) {
-      InstanceSetup(name, list.front());  // names checked before any work
-      for (int i : list) jobs.push_back({name, i});
-    }
-    std::vector<InstanceReference> entries(jobs.size());
-    const int workers = ResolveThreads(*threads, "reference build");
-    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(workers));
-    std::mutex print;
-    std::atomic<int> done{0};
-    std::vector<std::string> failed(jobs.size());
-    tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
-     try {
+  }
+  return names;
+}
+
+std::vector<BuildJob> BuildJobs(const std::vector<std::string>& names, const std::vector<int>& instances) {
+  std::vector<BuildJob> jobs;
+  for (const std::string& name : names) {
+    InstanceSetup(name, instances.front());  // names checked before any work
+    for (int i : instances) jobs.push_back({name, i});
+  }
+  return jobs;
+}
+
+// Every job, one instance per worker, each reported as it ends. Every instance is tried; when
+// any fails, ConfigError after all of them, and the file is not written.
+std::vector<InstanceReference> BuildEntries(const std::vector<BuildJob>& jobs,
+                                            const std::vector<InstanceReference>& kept,
+                                            const BuildRequest& request) {
+  std::vector<InstanceReference> entries(jobs.size());
+  const int workers = ResolveThreads(request.threads, "reference build");
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(workers));
+  std::mutex print;
+  std::atomic<int> done{0};
+  std::vector<std::string> failed(jobs.size());
+  tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t k) {
+    try {
       std::string note;
-      entries[k] = BuildOrKeep(jobs[k], kept, *rekey, *campaign, &note);
+      entries[k] = BuildOrKeep(jobs[k], kept, request.rekey, request.campaign, &note);
       const std::lock_guard<std::mutex> lock(print);
       std::cout << fmt::format("[{}/{}] {} instance {}: J_ref = {:.6g}, J* = {:.10g} ± {:.2g} "
                                "(confirmed by {} of {} methods, {} experiments){}\n",
@@ -177,28 +160,78 @@ void RegisterBuild(CLI::App& parent, int* exit_code) {
                                entries[k].J_star, entries[k].precision, entries[k].confirmed_by,
                                entries[k].methods.size(), entries[k].experiments, note)
                 << std::flush;
-     } catch (const std::exception& e) {  // every instance is tried; the file is written only if all succeed
+    } catch (const std::exception& e) {
       failed[k] = fmt::format("{} instance {}: {}", jobs[k].problem, jobs[k].instance, e.what());
       const std::lock_guard<std::mutex> lock(print);
       std::cerr << "tunebench: " << failed[k] << "\n";
-     }
+    }
+  });
+  const auto bad = std::count_if(failed.begin(), failed.end(), [](const std::string& f) { return !f.empty(); });
+  if (bad > 0) {
+    throw ConfigError(fmt::format("reference build: {} of {} instances failed (listed above); {} was not written",
+                                  bad, jobs.size(), request.out));
+  }
+  return entries;
+}
+
+// The kept file's other entries carry over: a build of new problems extends the reference.
+void CarryOverKept(const std::vector<InstanceReference>& kept, const std::vector<BuildJob>& jobs,
+                   std::vector<InstanceReference>* entries) {
+  for (const InstanceReference& r : kept) {
+    const bool built = std::any_of(jobs.begin(), jobs.end(), [&](const BuildJob& j) {
+      return j.problem == r.problem && j.instance == r.instance;
     });
-    const auto bad = std::count_if(failed.begin(), failed.end(), [](const std::string& f) { return !f.empty(); });
-    if (bad > 0) {
-      throw ConfigError(fmt::format("reference build: {} of {} instances failed (listed above); {} was not written",
-                                    bad, jobs.size(), *out));
-    }
-    // The kept file's other entries carry over: a build of new problems extends the reference.
-    for (const InstanceReference& r : kept) {
-      const bool built = std::any_of(jobs.begin(), jobs.end(), [&](const BuildJob& j) {
-        return j.problem == r.problem && j.instance == r.instance;
-      });
-      if (!built) entries.push_back(r);
-    }
-    WriteFileAtomically(*out, ReferenceFileText(*version, entries, *campaign));
-    std::cout << fmt::format("wrote {} ({} entries, version {}); ship it as "
-                             "experiments/suite/reference/suite-reference.json and rebuild\n",
-                             *out, entries.size(), *version);
+    if (!built) entries->push_back(r);
+  }
+}
+
+void RunBuild(const BuildRequest& request) {
+  CheckVersion(request.version);
+  CheckOutputFile(request.out);
+  const std::vector<std::string> names = BuildProblems(request.problems);
+  const std::vector<int> list = ParseInstances(request.instances);
+  std::vector<InstanceReference> kept;
+  if (!request.keep.empty()) {
+    std::string old_version;
+    kept = ReadFile(request.keep, &old_version);
+  }
+  const std::vector<BuildJob> jobs = BuildJobs(names, list);
+  std::vector<InstanceReference> entries = BuildEntries(jobs, kept, request);
+  CarryOverKept(kept, jobs, &entries);
+  WriteFileAtomically(request.out, ReferenceFileText(request.version, entries, request.campaign));
+  std::cout << fmt::format("wrote {} ({} entries, version {}); ship it as "
+                           "experiments/suite/reference/suite-reference.json and rebuild\n",
+                           request.out, entries.size(), request.version);
+}
+
+void RegisterBuild(CLI::App& parent, int* exit_code) {
+  auto request = std::make_shared<BuildRequest>();
+  CLI::App* cmd = parent.add_subcommand(
+      "build", "Run the reference campaign (J_ref design; grid or multi-start BOBYQA, DIRECT-L, "
+               "IPOP-CMA-ES, each polished by BOBYQA) on base problems' instances, one instance "
+               "per core, and write a reference file.");
+  cmd->add_option("--problems", request->problems, "base problems (default: every noise-free problem)")->delimiter(',');
+  cmd->add_option("--instances", request->instances, "instances, e.g. 1-15")->capture_default_str();
+  cmd->add_option("--version", request->version, "the new reference version, e.g. v2")->required();
+  cmd->add_option("--out", request->out, "the reference file to write")->required();
+  cmd->add_option("--keep", request->keep, "an earlier reference file: its entries whose instance (number and "
+                                           "key) still matches are kept, not recomputed, and its entries of "
+                                           "other problems or instances are carried over");
+  cmd->add_flag("--rekey", request->rekey, "with --keep: also keep an entry of the same problem and instance "
+                                           "under another key when every J it stores reproduces bit for bit "
+                                           "(the key's form changed, the instance did not); it gets the new key");
+  cmd->add_option("--threads", request->threads, "worker threads (0: all cores)")->check(CLI::Range(0, 1024));
+  ReferenceCampaignOptions& campaign = request->campaign;
+  cmd->add_option("--direct-budget-per-gain", campaign.direct_budget_per_gain, "DIRECT-L's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--cmaes-budget-per-gain", campaign.cmaes_budget_per_gain, "IPOP-CMA-ES's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--polish-budget-per-gain", campaign.polish_budget_per_gain, "each polish's experiments per gain")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--grid-points", campaign.grid_points, "2-D: the log grid's points per axis")
+      ->check(CLI::Range(3, 2000))->capture_default_str();
+  cmd->callback([request, exit_code] {
+    RunBuild(*request);
     *exit_code = kExitOk;
   });
 }

@@ -604,22 +604,22 @@ std::vector<EcdfContribution> Contributions(const CompareResult& result) {
   return EcdfContributions(in);
 }
 
-// Ranks per scope ("all problems", each dimension) by the area under the ECDF pooled over the
-// scope's problems, among the tuners that ran every problem of the scope (common ground); the
-// others are listed as not applicable. Intervals by resampling the scope's clusters (base
-// instances) with replacement 500 times.
-void Rank(const std::vector<EcdfContribution>& contributions, CompareResult* result, Random& boot) {
-  std::vector<std::pair<std::string, std::vector<std::string>>> scopes = {{"all problems", result->problems}};
+// A ranking scope: its name and its problems.
+using RankScope = std::pair<std::string, std::vector<std::string>>;
+
+// "all problems", then, when the problems differ in dimension, one scope per dimension.
+std::vector<RankScope> RankScopes(const CompareResult& result) {
+  std::vector<RankScope> scopes = {{"all problems", result.problems}};
   std::vector<int> dims;
-  for (const CompareInstance& inst : result->instances) {
+  for (const CompareInstance& inst : result.instances) {
     if (std::find(dims.begin(), dims.end(), inst.dimension) == dims.end()) dims.push_back(inst.dimension);
   }
   std::sort(dims.begin(), dims.end());
   if (dims.size() > 1) {
     for (int d : dims) {
       std::vector<std::string> problems;
-      for (const std::string& p : result->problems) {
-        for (const CompareInstance& inst : result->instances) {
+      for (const std::string& p : result.problems) {
+        for (const CompareInstance& inst : result.instances) {
           if (inst.problem == p && inst.dimension == d) {
             problems.push_back(p);
             break;
@@ -629,81 +629,127 @@ void Rank(const std::vector<EcdfContribution>& contributions, CompareResult* res
       scopes.emplace_back(fmt::format("dimension {}", d), problems);
     }
   }
-  for (const auto& [scope, problems] : scopes) {
-    auto in_scope = [&](const CompareRun& run) {
-      return std::find(problems.begin(), problems.end(), result->instances[run.instance].problem) != problems.end();
-    };
-    std::vector<std::string> clusters;
-    for (const CompareInstance& inst : result->instances) {
-      if (std::find(problems.begin(), problems.end(), inst.problem) != problems.end() &&
-          std::find(clusters.begin(), clusters.end(), inst.cluster()) == clusters.end()) {
-        clusters.push_back(inst.cluster());
-      }
+  return scopes;
+}
+
+// The scope's clusters (base instances), in the instances' order.
+std::vector<std::string> ScopeClusters(const CompareResult& result, const std::vector<std::string>& problems) {
+  std::vector<std::string> clusters;
+  for (const CompareInstance& inst : result.instances) {
+    if (std::find(problems.begin(), problems.end(), inst.problem) != problems.end() &&
+        std::find(clusters.begin(), clusters.end(), inst.cluster()) == clusters.end()) {
+      clusters.push_back(inst.cluster());
     }
-    std::vector<std::string> ranked;
-    for (const std::string& tuner : result->tuners) {
-      int ran = 0;
-      for (const std::string& p : problems) {
-        bool has = false;
-        for (const CompareRun& run : result->runs) has = has || (run.tuner == tuner && result->instances[run.instance].problem == p);
-        ran += has ? 1 : 0;
-      }
-      if (ran == static_cast<int>(problems.size())) {
-        ranked.push_back(tuner);
-      } else {
-        RankEntry na;
-        na.scope = scope;
-        na.tuner = tuner;
-        na.applicable = false;
-        na.problems = ran;
-        result->ranking.push_back(na);
-      }
+  }
+  return clusters;
+}
+
+// The tuners that ran every problem of the scope (common ground); each other tuner is appended
+// to result->ranking as not applicable, with the number of the scope's problems it ran.
+std::vector<std::string> TunersOnCommonGround(const RankScope& scope, CompareResult* result) {
+  const auto& [name, problems] = scope;
+  std::vector<std::string> ranked;
+  for (const std::string& tuner : result->tuners) {
+    int ran = 0;
+    for (const std::string& p : problems) {
+      bool has = false;
+      for (const CompareRun& run : result->runs) has = has || (run.tuner == tuner && result->instances[run.instance].problem == p);
+      ran += has ? 1 : 0;
     }
-    // Per tuner and cluster: the runs' contributions (a cluster drawn twice counts twice).
-    std::vector<std::vector<std::vector<const EcdfContribution*>>> by(ranked.size(), std::vector<std::vector<const EcdfContribution*>>(clusters.size()));
-    for (std::size_t i = 0; i < result->runs.size(); ++i) {
-      const CompareRun& run = result->runs[i];
-      if (!in_scope(run)) continue;
-      const auto t = std::find(ranked.begin(), ranked.end(), run.tuner);
-      if (t == ranked.end()) continue;
-      const auto c = std::find(clusters.begin(), clusters.end(), result->instances[run.instance].cluster());
-      by[static_cast<std::size_t>(t - ranked.begin())][static_cast<std::size_t>(c - clusters.begin())].push_back(&contributions[i]);
+    if (ran == static_cast<int>(problems.size())) {
+      ranked.push_back(tuner);
+    } else {
+      RankEntry na;
+      na.scope = name;
+      na.tuner = tuner;
+      na.applicable = false;
+      na.problems = ran;
+      result->ranking.push_back(na);
     }
-    auto areas = [&](const std::vector<std::size_t>& picks) {
-      std::vector<double> out;
-      for (std::size_t t = 0; t < ranked.size(); ++t) {
-        std::vector<const EcdfContribution*> pooled;
-        for (std::size_t c : picks) pooled.insert(pooled.end(), by[t][c].begin(), by[t][c].end());
-        out.push_back(EcdfArea(pooled));
-      }
-      return out;
-    };
-    auto ranks = [](const std::vector<double>& a) {
-      std::vector<double> r(a.size());
-      for (std::size_t i = 0; i < a.size(); ++i) {
-        r[i] = 1;
-        for (std::size_t j = 0; j < a.size(); ++j) r[i] += a[j] > a[i] ? 1 : 0;
-      }
-      return r;
-    };
-    std::vector<std::size_t> all(clusters.size());
-    for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
-    const std::vector<double> area = areas(all), rank = ranks(area);
-    std::vector<std::vector<double>> samples(ranked.size());
-    for (int s = 0; s < 500 && !clusters.empty(); ++s) {
-      std::vector<std::size_t> picks;
-      for (std::size_t k = 0; k < clusters.size(); ++k) picks.push_back(static_cast<std::size_t>(boot.Uniform() * clusters.size()) % clusters.size());
-      const std::vector<double> r = ranks(areas(picks));
-      for (std::size_t t = 0; t < r.size(); ++t) samples[t].push_back(r[t]);
-    }
-    std::vector<RankEntry> entries;
-    for (std::size_t t = 0; t < ranked.size(); ++t) {
-      entries.push_back({scope, ranked[t], true, static_cast<int>(problems.size()), area[t], rank[t],
-                         Quantile(samples[t], 0.025), Quantile(samples[t], 0.975)});
-    }
-    std::stable_sort(entries.begin(), entries.end(), [](const RankEntry& a, const RankEntry& b) { return a.rank < b.rank; });
+  }
+  return ranked;
+}
+
+// by[t][c]: the contributions of ranked tuner t's runs on cluster c of a scope.
+using ContributionsByTunerAndCluster = std::vector<std::vector<std::vector<const EcdfContribution*>>>;
+
+ContributionsByTunerAndCluster ScopeContributions(const std::vector<EcdfContribution>& contributions,
+                                                  const CompareResult& result,
+                                                  const std::vector<std::string>& problems,
+                                                  const std::vector<std::string>& ranked,
+                                                  const std::vector<std::string>& clusters) {
+  ContributionsByTunerAndCluster by(ranked.size(), std::vector<std::vector<const EcdfContribution*>>(clusters.size()));
+  for (std::size_t i = 0; i < result.runs.size(); ++i) {
+    const CompareRun& run = result.runs[i];
+    if (std::find(problems.begin(), problems.end(), result.instances[run.instance].problem) == problems.end()) continue;
+    const auto t = std::find(ranked.begin(), ranked.end(), run.tuner);
+    if (t == ranked.end()) continue;
+    const auto c = std::find(clusters.begin(), clusters.end(), result.instances[run.instance].cluster());
+    by[static_cast<std::size_t>(t - ranked.begin())][static_cast<std::size_t>(c - clusters.begin())].push_back(&contributions[i]);
+  }
+  return by;
+}
+
+// Per tuner: the area under the ECDF pooled over the picked clusters (a cluster drawn twice
+// counts twice).
+std::vector<double> PooledAreas(const ContributionsByTunerAndCluster& by, const std::vector<std::size_t>& picks) {
+  std::vector<double> out;
+  for (const auto& tuner : by) {
+    std::vector<const EcdfContribution*> pooled;
+    for (std::size_t c : picks) pooled.insert(pooled.end(), tuner[c].begin(), tuner[c].end());
+    out.push_back(EcdfArea(pooled));
+  }
+  return out;
+}
+
+// 1 + the number of larger areas: ties share the better rank.
+std::vector<double> RanksOfAreas(const std::vector<double>& a) {
+  std::vector<double> r(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    r[i] = 1;
+    for (std::size_t j = 0; j < a.size(); ++j) r[i] += a[j] > a[i] ? 1 : 0;
+  }
+  return r;
+}
+
+// The scope's ranked tuners, best first: the rank on every cluster and its 95 % interval from
+// resampling the clusters with replacement 500 times.
+std::vector<RankEntry> RankedEntries(const std::string& scope, int num_problems,
+                                     const std::vector<std::string>& ranked, std::size_t num_clusters,
+                                     const ContributionsByTunerAndCluster& by, Random& boot) {
+  std::vector<std::size_t> all(num_clusters);
+  for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
+  const std::vector<double> area = PooledAreas(by, all), rank = RanksOfAreas(area);
+  std::vector<std::vector<double>> samples(ranked.size());
+  for (int s = 0; s < 500 && num_clusters > 0; ++s) {
+    std::vector<std::size_t> picks;
+    for (std::size_t k = 0; k < num_clusters; ++k) picks.push_back(static_cast<std::size_t>(boot.Uniform() * num_clusters) % num_clusters);
+    const std::vector<double> r = RanksOfAreas(PooledAreas(by, picks));
+    for (std::size_t t = 0; t < r.size(); ++t) samples[t].push_back(r[t]);
+  }
+  std::vector<RankEntry> entries;
+  for (std::size_t t = 0; t < ranked.size(); ++t) {
+    entries.push_back({scope, ranked[t], true, num_problems, area[t], rank[t],
+                       Quantile(samples[t], 0.025), Quantile(samples[t], 0.975)});
+  }
+  std::stable_sort(entries.begin(), entries.end(), [](const RankEntry& a, const RankEntry& b) { return a.rank < b.rank; });
+  return entries;
+}
+
+// Ranks per scope ("all problems", each dimension) by the area under the ECDF pooled over the
+// scope's problems, among the tuners that ran every problem of the scope (common ground); the
+// others are listed as not applicable. Intervals by resampling the scope's clusters (base
+// instances) with replacement 500 times.
+void Rank(const std::vector<EcdfContribution>& contributions, CompareResult* result, Random& boot) {
+  for (const RankScope& scope : RankScopes(*result)) {
+    const auto& [name, problems] = scope;
+    const std::vector<std::string> clusters = ScopeClusters(*result, problems);
+    const std::vector<std::string> ranked = TunersOnCommonGround(scope, result);
+    const ContributionsByTunerAndCluster by = ScopeContributions(contributions, *result, problems, ranked, clusters);
+    const std::vector<RankEntry> entries =
+        RankedEntries(name, static_cast<int>(problems.size()), ranked, clusters.size(), by, boot);
     // Ranked tuners first, then the scope's not-applicable ones (already appended above).
-    auto first_na = std::find_if(result->ranking.begin(), result->ranking.end(), [&](const RankEntry& e) { return e.scope == scope; });
+    auto first_na = std::find_if(result->ranking.begin(), result->ranking.end(), [&](const RankEntry& e) { return e.scope == name; });
     result->ranking.insert(first_na, entries.begin(), entries.end());
   }
 }

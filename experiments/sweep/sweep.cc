@@ -129,6 +129,92 @@ bool ValidConfigKey(const std::string& key) {
   return key.find("..") == std::string::npos;
 }
 
+// An [[axes]] entry holds key (or keys) and values, nothing else.
+void CheckAxisFields(const toml::table& entry, std::size_t a, const std::string& path) {
+  for (const auto& [k, v] : entry) {
+    const std::string name(k.str());
+    if (name != "key" && name != "keys" && name != "values") {
+      throw ConfigError(fmt::format("{}: unknown study key 'axes[{}].{}': expected key or keys, and values",
+                                    path, a, name));
+    }
+  }
+}
+
+// The config keys an axis varies: one `key`, or the zipped `keys`.
+std::vector<std::string> AxisKeys(const toml::table& entry, std::size_t a, const std::string& path) {
+  std::vector<std::string> out;
+  const toml::node* key = entry.get("key");
+  const toml::node* keys = entry.get("keys");
+  if (key != nullptr && keys != nullptr) {
+    throw ConfigError(fmt::format("{}: axes[{}] has both 'key' and 'keys': expected one of them", path, a));
+  }
+  if (key != nullptr) {
+    const auto* s = key->as_string();
+    if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].key", a), *key, "a string (a config key)");
+    out.push_back(s->get());
+  } else if (keys != nullptr) {
+    const auto* array = keys->as_array();
+    if (array == nullptr || array->empty()) {
+      WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "a non-empty array of strings");
+    }
+    for (const auto& k : *array) {
+      const auto* s = k.as_string();
+      if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "an array of strings");
+      out.push_back(s->get());
+    }
+  } else {
+    throw ConfigError(fmt::format("{}: axes[{}] needs 'key' or 'keys'", path, a));
+  }
+  return out;
+}
+
+// Every key must be a config key and vary on one axis only; `key_axis` remembers which.
+void ClaimAxisKeys(const std::vector<std::string>& keys, std::size_t a, const std::string& path,
+                   std::map<std::string, std::size_t>* key_axis) {
+  for (const std::string& k : keys) {
+    if (!ValidConfigKey(k)) {
+      throw ConfigError(fmt::format("{}: axes[{}]: '{}' is not a config key (expected e.g. \"tuner.ift.step_a\")", path, a, k));
+    }
+    if (const auto it = key_axis->find(k); it != key_axis->end()) {
+      throw ConfigError(fmt::format("{}: config key '{}' is in axes[{}] and axes[{}]: expected each key on one axis",
+                                    path, k, it->second, a));
+    }
+    (*key_axis)[k] = a;
+  }
+}
+
+// The axis' values, each as one value per key (a zipped axis' entries are arrays of them).
+std::vector<std::vector<const toml::node*>> AxisValues(const toml::table& entry, std::size_t a,
+                                                       std::size_t num_keys, const std::string& path) {
+  const toml::node* values_node = entry.get("values");
+  const auto* values = values_node != nullptr ? values_node->as_array() : nullptr;
+  if (values == nullptr || values->empty()) {
+    throw ConfigError(fmt::format("{}: axes[{}].values: expected a non-empty array", path, a));
+  }
+  std::vector<std::vector<const toml::node*>> out;
+  for (const auto& v : *values) {
+    std::vector<const toml::node*> tuple;
+    if (num_keys == 1) {
+      tuple.push_back(&v);
+    } else {
+      const auto* items = v.as_array();
+      if (items == nullptr || items->size() != num_keys) {
+        throw ConfigError(fmt::format("{}: axes[{}].values: each entry of a zipped axis must "
+                                      "be an array of {} values, got {}",
+                                      path, a, num_keys, NodeText(v)));
+      }
+      for (const auto& item : *items) tuple.push_back(&item);
+    }
+    for (const toml::node* item : tuple) {
+      if (item->is_table()) {
+        throw ConfigError(fmt::format("{}: axes[{}].values: a table is not a config value", path, a));
+      }
+    }
+    out.push_back(tuple);
+  }
+  return out;
+}
+
 std::vector<Axis> ParseAxes(const toml::table& study, const std::string& path) {
   std::vector<Axis> axes;
   const toml::node* node = study.get("axes");
@@ -141,71 +227,11 @@ std::vector<Axis> ParseAxes(const toml::table& study, const std::string& path) {
   for (std::size_t a = 0; a < list->size(); ++a) {
     const auto* t = (*list)[a].as_table();
     if (t == nullptr) WrongStudyType(path, fmt::format("axes[{}]", a), (*list)[a], "a table with key (or keys) and values");
-    for (const auto& [k, v] : *t) {
-      const std::string name(k.str());
-      if (name != "key" && name != "keys" && name != "values") {
-        throw ConfigError(fmt::format("{}: unknown study key 'axes[{}].{}': expected key or keys, and values",
-                                      path, a, name));
-      }
-    }
+    CheckAxisFields(*t, a, path);
     Axis axis;
-    const toml::node* key = t->get("key");
-    const toml::node* keys = t->get("keys");
-    if (key != nullptr && keys != nullptr) {
-      throw ConfigError(fmt::format("{}: axes[{}] has both 'key' and 'keys': expected one of them", path, a));
-    }
-    if (key != nullptr) {
-      const auto* s = key->as_string();
-      if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].key", a), *key, "a string (a config key)");
-      axis.keys.push_back(s->get());
-    } else if (keys != nullptr) {
-      const auto* array = keys->as_array();
-      if (array == nullptr || array->empty()) {
-        WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "a non-empty array of strings");
-      }
-      for (const auto& k : *array) {
-        const auto* s = k.as_string();
-        if (s == nullptr) WrongStudyType(path, fmt::format("axes[{}].keys", a), *keys, "an array of strings");
-        axis.keys.push_back(s->get());
-      }
-    } else {
-      throw ConfigError(fmt::format("{}: axes[{}] needs 'key' or 'keys'", path, a));
-    }
-    for (const std::string& k : axis.keys) {
-      if (!ValidConfigKey(k)) {
-        throw ConfigError(fmt::format("{}: axes[{}]: '{}' is not a config key (expected e.g. \"tuner.ift.step_a\")", path, a, k));
-      }
-      if (const auto it = key_axis.find(k); it != key_axis.end()) {
-        throw ConfigError(fmt::format("{}: config key '{}' is in axes[{}] and axes[{}]: expected each key on one axis",
-                                      path, k, it->second, a));
-      }
-      key_axis[k] = a;
-    }
-    const toml::node* values_node = t->get("values");
-    const auto* values = values_node != nullptr ? values_node->as_array() : nullptr;
-    if (values == nullptr || values->empty()) {
-      throw ConfigError(fmt::format("{}: axes[{}].values: expected a non-empty array", path, a));
-    }
-    for (const auto& v : *values) {
-      std::vector<const toml::node*> tuple;
-      if (axis.keys.size() == 1) {
-        tuple.push_back(&v);
-      } else {
-        const auto* items = v.as_array();
-        if (items == nullptr || items->size() != axis.keys.size()) {
-          throw ConfigError(fmt::format("{}: axes[{}].values: each entry of a zipped axis must "
-                                        "be an array of {} values, got {}",
-                                        path, a, axis.keys.size(), NodeText(v)));
-        }
-        for (const auto& item : *items) tuple.push_back(&item);
-      }
-      for (const toml::node* item : tuple) {
-        if (item->is_table()) {
-          throw ConfigError(fmt::format("{}: axes[{}].values: a table is not a config value", path, a));
-        }
-      }
-      axis.values.push_back(tuple);
-    }
+    axis.keys = AxisKeys(*t, a, path);
+    ClaimAxisKeys(axis.keys, a, path, &key_axis);
+    axis.values = AxisValues(*t, a, axis.keys.size(), path);
     axes.push_back(std::move(axis));
   }
   return axes;
@@ -275,10 +301,7 @@ bool ValidStudyName(const std::string& name) {
 
 bool StdoutIsTerminal() { return ::isatty(STDOUT_FILENO) == 1; }
 
-}  // namespace
-
-Study LoadStudy(const std::string& path) {
-  const toml::table study = ParseFile(path, "study file");
+void CheckStudyKeys(const toml::table& study, const std::string& path) {
   const std::set<std::string> known = {"name", "base", "repetitions", "seed", "config", "axes"};
   for (const auto& [k, node] : study) {
     if (!known.count(std::string(k.str()))) {
@@ -287,19 +310,26 @@ Study LoadStudy(const std::string& path) {
                                     path, k.str()));
     }
   }
-  Study out;
-  out.source = path;
-  out.name = fs::path(path).stem().string();
+}
+
+// `name`, by default the file's stem: it becomes the study's folder name.
+std::string StudyName(const toml::table& study, const std::string& path) {
+  std::string name = fs::path(path).stem().string();
   if (const toml::node* n = study.get("name")) {
     const auto* s = n->as_string();
     if (s == nullptr) WrongStudyType(path, "name", *n, "a string (the study's folder name)");
-    out.name = s->get();
+    name = s->get();
   }
-  if (!ValidStudyName(out.name)) {
+  if (!ValidStudyName(name)) {
     throw ConfigError(fmt::format("{}: study key 'name' = \"{}\" is invalid: expected 1 to 100 "
                                   "characters without '/', '\\' or control characters, not . or ..",
-                                  path, out.name));
+                                  path, name));
   }
+  return name;
+}
+
+// The configuration every run starts from: the `base` file with the study's [config] over it.
+toml::table StudyBase(const toml::table& study, const std::string& path) {
   toml::table base;
   if (const toml::node* n = study.get("base")) {
     const auto* b = n->as_string();
@@ -311,7 +341,11 @@ Study LoadStudy(const std::string& path) {
     if (overrides == nullptr) WrongStudyType(path, "config", *n, "a table ([config] or [config.<section>])");
     Merge(base, *overrides);
   }
-  std::int64_t repetitions = 1, seed = 0;
+  return base;
+}
+
+std::int64_t StudyRepetitions(const toml::table& study, const std::string& path) {
+  std::int64_t repetitions = 1;
   if (const toml::node* n = study.get("repetitions")) {
     const auto* i = n->as_integer();
     if (i == nullptr) WrongStudyType(path, "repetitions", *n, "an integer >= 1");
@@ -321,6 +355,11 @@ Study LoadStudy(const std::string& path) {
     throw ConfigError(fmt::format("{}: study key 'repetitions' = {} is invalid: expected an integer in [1, {}]",
                                   path, repetitions, kMaxStudyRuns));
   }
+  return repetitions;
+}
+
+std::int64_t StudySeed(const toml::table& study, const std::string& path) {
+  std::int64_t seed = 0;
   if (const toml::node* n = study.get("seed")) {
     const auto* i = n->as_integer();
     if (i == nullptr) WrongStudyType(path, "seed", *n, "an integer >= 0");
@@ -331,10 +370,13 @@ Study LoadStudy(const std::string& path) {
     throw ConfigError(fmt::format("{}: study key 'seed' = {} is invalid: expected an integer in [0, 2^62]",
                                   path, seed));
   }
+  return seed;
+}
 
-  const std::vector<Axis> axes = ParseAxes(study, path);
-
-  // The size before anything is built: repetitions × |values| of every axis, saturating.
+// The number of runs, known before anything is built: repetitions × |values| of every axis,
+// saturating, so that a 10^19-run study is refused at once.
+std::size_t StudySize(std::int64_t repetitions, const std::vector<Axis>& axes, const std::string& path,
+                      const std::string& name) {
   std::uint64_t total = static_cast<std::uint64_t>(repetitions);
   bool overflow = false;
   std::vector<std::string> factors = {std::to_string(repetitions)};
@@ -351,11 +393,26 @@ Study LoadStudy(const std::string& path) {
     throw ConfigError(fmt::format(
         "{}: study '{}' has {} runs (repetitions × values per axis = {}): expected at most {} "
         "runs per study; split it into several studies",
-        path, out.name, overflow ? std::string("more than 1.8e19") : std::to_string(total),
+        path, name, overflow ? std::string("more than 1.8e19") : std::to_string(total),
         fmt::join(factors, " × "), kMaxStudyRuns));
   }
+  return static_cast<std::size_t>(total);
+}
 
-  out.runs = ExpandRuns(base, axes, repetitions, seed, path, static_cast<std::size_t>(total));
+}  // namespace
+
+Study LoadStudy(const std::string& path) {
+  const toml::table study = ParseFile(path, "study file");
+  CheckStudyKeys(study, path);
+  Study out;
+  out.source = path;
+  out.name = StudyName(study, path);
+  const toml::table base = StudyBase(study, path);
+  const std::int64_t repetitions = StudyRepetitions(study, path);
+  const std::int64_t seed = StudySeed(study, path);
+  const std::vector<Axis> axes = ParseAxes(study, path);
+  const std::size_t total = StudySize(repetitions, axes, path, out.name);
+  out.runs = ExpandRuns(base, axes, repetitions, seed, path, total);
   return out;
 }
 
@@ -444,91 +501,89 @@ std::string CsvField(const std::string& text) {
   for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
   return q + "\"";
 }
-}  // namespace
 
-SweepReport RunSweep(const Study& study, const SweepOptions& options) {
-  const fs::path out = options.out_dir.empty() ? fs::path(".") : fs::path(options.out_dir);
-  const std::vector<const SweepRun*> mine = ShardRuns(study, options.shard, options.num_shards);
-  CheckOutputDir(out.string(), {"study_runs.csv"});
-  if (fs::exists(out)) CheckOutputDir((out / "runs").string());
-  // One sweep per shard and folder at a time; runs are locked one by one below.
-  const FileLock shard_lock(
-      out / ".locks" / fmt::format("shard-{}-of-{}.lock", options.shard, options.num_shards),
-      options.wait,
-      fmt::format("shard {}/{} of the sweep folder '{}'", options.shard, options.num_shards,
-                  out.string()));
-  SweepReport report;
-  report.selected = static_cast<int>(mine.size());
+// The shard's runs that are not complete yet (resume). A damaged run is reported and counted
+// in report->redone; a run with no manifest yet simply never started.
+std::vector<const SweepRun*> RunsToDo(const std::vector<const SweepRun*>& mine, const fs::path& out,
+                                      SweepReport* report) {
   std::vector<const SweepRun*> todo;
-  std::atomic<int> redone{0};
   for (const SweepRun* run : mine) {
     const RunInspection state = InspectRun((out / "runs" / run->run_id).string(), run->run_id);
     if (state.state == RunInspection::State::kComplete) {
-      ++report.skipped;
+      ++report->skipped;
     } else {
       if (state.state == RunInspection::State::kDamaged &&
           state.problem.rfind("manifest.json: missing", 0) != 0) {
         std::cerr << "tunebench sweep: run " << run->index << " (" << run->run_id
                   << ") is damaged and is run again: " << state.problem << "\n";
-        ++redone;
+        ++report->redone;
       }
       todo.push_back(run);
     }
   }
-  const int threads = ResolveThreads(options.threads, "sweep");
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
-                            static_cast<std::size_t>(threads));
+  return todo;
+}
+
+// What the shard's parallel runs share: their counts and the terminal.
+struct SweepProgress {
   std::atomic<int> done{0}, failed{0}, elsewhere{0};
   std::mutex print;
-  const bool show = options.progress && StdoutIsTerminal();
-  const auto start = std::chrono::steady_clock::now();
-  tbb::parallel_for(std::size_t{0}, todo.size(), [&](std::size_t i) {
-    const SweepRun& run = *todo[i];
-    const fs::path dir = out / "runs" / run.run_id;
-    try {
-      // Another sweep (an overlapping shard) may be running this run: wait for it, then look again.
-      const FileLock run_lock(out / ".locks" / ("run-" + run.run_id + ".lock"), /*wait=*/true,
-                              "run " + run.run_id);
-      if (IsCompleteRun(dir.string())) {
-        ++elsewhere;
-      } else {
-        const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
-        if (r.reason == "failure") ++failed;
-      }
-    } catch (const std::exception& e) {
-      // A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes
-      // on; its manifest is not "complete", so a later sweep tries it again.
-      ++failed;
-      nlohmann::json m;
-      m["run_id"] = run.run_id;
-      m["status"] = "failed";
-      m["error"] = e.what();
-      std::string also;
-      try {
-        WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
-      } catch (const std::exception& e2) {
-        also = fmt::format(" (and its failure could not be recorded: {})", e2.what());
-      }
-      std::lock_guard<std::mutex> lock(print);
-      std::cerr << "tunebench sweep: run " << run.index << " (" << run.run_id << ") failed: " << e.what()
-                << also << "\n";
+  bool show = false;  // the progress line, on a terminal only
+  std::size_t total = 0;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+};
+
+// A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes on;
+// its manifest is not "complete", so a later sweep tries it again.
+void RecordFailedRun(const SweepRun& run, const fs::path& dir, const std::string& error, std::mutex& print) {
+  nlohmann::json m;
+  m["run_id"] = run.run_id;
+  m["status"] = "failed";
+  m["error"] = error;
+  std::string also;
+  try {
+    WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
+  } catch (const std::exception& e2) {
+    also = fmt::format(" (and its failure could not be recorded: {})", e2.what());
+  }
+  std::lock_guard<std::mutex> lock(print);
+  std::cerr << "tunebench sweep: run " << run.index << " (" << run.run_id << ") failed: " << error
+            << also << "\n";
+}
+
+void ShowProgress(SweepProgress* progress) {
+  const int n = ++progress->done;
+  if (!progress->show) return;
+  std::lock_guard<std::mutex> lock(progress->print);
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - progress->start).count();
+  const double rate = n / std::max(elapsed, 1e-9);
+  std::cout << fmt::format("\r  {}/{} runs, {:.2f} runs/s, {:.0f} s left   ", n, progress->total,
+                           rate, (progress->total - n) / rate)
+            << std::flush;
+}
+
+void SweepOneRun(const SweepRun& run, const fs::path& out, SweepProgress* progress) {
+  const fs::path dir = out / "runs" / run.run_id;
+  try {
+    // Another sweep (an overlapping shard) may be running this run: wait for it, then look again.
+    const FileLock run_lock(out / ".locks" / ("run-" + run.run_id + ".lock"), /*wait=*/true,
+                            "run " + run.run_id);
+    if (IsCompleteRun(dir.string())) {
+      ++progress->elsewhere;
+    } else {
+      const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
+      if (r.reason == "failure") ++progress->failed;
     }
-    const int n = ++done;
-    if (show) {
-      std::lock_guard<std::mutex> lock(print);
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const double rate = n / std::max(elapsed, 1e-9);
-      std::cout << fmt::format("\r  {}/{} runs, {:.2f} runs/s, {:.0f} s left   ", n, todo.size(),
-                               rate, (todo.size() - n) / rate)
-                << std::flush;
-    }
-  });
-  if (show) std::cout << "\n";
-  report.ran = done - elsewhere;
-  report.skipped += elsewhere;
-  report.failed = failed;
-  report.redone = redone;
-  // The study's run list (the same in every shard, so concurrent shards write the same bytes).
+  } catch (const std::exception& e) {
+    ++progress->failed;
+    RecordFailedRun(run, dir, e.what(), progress->print);
+  }
+  ShowProgress(progress);
+}
+
+// The study's run list (the same in every shard, so concurrent shards write the same bytes).
+void WriteStudyRunList(const Study& study, const fs::path& out) {
   std::ostringstream index;
   index << "index,run_id,axes\n";
   for (const SweepRun& run : study.runs) {
@@ -540,6 +595,36 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
     index << fmt::format("{},{},\"{}\"\n", run.index, run.run_id, axes);
   }
   WriteFileAtomically(out / "study_runs.csv", index.str());
+}
+}  // namespace
+
+SweepReport RunSweep(const Study& study, const SweepOptions& options) {
+  const fs::path out = options.out_dir.empty() ? fs::path(".") : fs::path(options.out_dir);
+  const std::vector<const SweepRun*> mine = ShardRuns(study, options.shard, options.num_shards);
+  CheckOutputDir(out.string(), {"study_runs.csv"});
+  if (fs::exists(out)) CheckOutputDir((out / "runs").string());
+  // One sweep per shard and folder at a time; runs are locked one by one (SweepOneRun).
+  const FileLock shard_lock(
+      out / ".locks" / fmt::format("shard-{}-of-{}.lock", options.shard, options.num_shards),
+      options.wait,
+      fmt::format("shard {}/{} of the sweep folder '{}'", options.shard, options.num_shards,
+                  out.string()));
+  SweepReport report;
+  report.selected = static_cast<int>(mine.size());
+  const std::vector<const SweepRun*> todo = RunsToDo(mine, out, &report);
+  const int threads = ResolveThreads(options.threads, "sweep");
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
+                            static_cast<std::size_t>(threads));
+  SweepProgress progress;
+  progress.show = options.progress && StdoutIsTerminal();
+  progress.total = todo.size();
+  tbb::parallel_for(std::size_t{0}, todo.size(),
+                    [&](std::size_t i) { SweepOneRun(*todo[i], out, &progress); });
+  if (progress.show) std::cout << "\n";
+  report.ran = progress.done - progress.elsewhere;
+  report.skipped += progress.elsewhere;
+  report.failed = progress.failed;
+  WriteStudyRunList(study, out);
   return report;
 }
 
@@ -630,92 +715,117 @@ std::string RunsTable(const std::map<std::string, nlohmann::json>& manifests) {
   return out.str();
 }
 
-}  // namespace
+// A complete run folder found by merge, with its manifest.
+struct FoundRun {
+  fs::path path;
+  nlohmann::json manifest;
+};
 
-MergeReport MergeRunFolders(const std::vector<std::string>& dirs, const std::string& out_dir,
-                            const MergeOptions& options) {
-  struct Found {
-    fs::path path;
-    nlohmann::json manifest;
-  };
-  std::map<std::string, Found> runs;  // sorted by run id
-  std::set<std::string> present;      // every run folder found, whatever its state
-  MergeReport report;
+// What merge finds under the folders' runs/.
+struct MergeInput {
+  std::map<std::string, FoundRun> runs;  // complete runs, sorted by run id
+  std::set<std::string> present;         // every run folder found, whatever its state
+};
+
+// The entries of DIR/runs, sorted.
+std::vector<fs::path> RunFolderEntries(const std::string& dir) {
+  const fs::path root = fs::path(dir) / "runs";
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
+  std::vector<fs::path> entries;
+  for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    entries.push_back(it->path());
+  }
+  if (ec) throw ConfigError(fmt::format("merge: cannot list '{}': {}", root.string(), ec.message()));
+  std::sort(entries.begin(), entries.end());
+  return entries;
+}
+
+// Every run folder under each DIR/runs: the complete ones to merge; failed and damaged ones
+// into the report.
+MergeInput FindRuns(const std::vector<std::string>& dirs, MergeReport* report) {
+  MergeInput in;
   for (const std::string& dir : dirs) {
-    const fs::path root = fs::path(dir) / "runs";
-    std::error_code ec;
-    if (!fs::is_directory(root, ec)) throw ConfigError(fmt::format("merge: '{}' has no runs/ folder", dir));
-    std::vector<fs::path> entries;
-    for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
-      entries.push_back(it->path());
-    }
-    if (ec) throw ConfigError(fmt::format("merge: cannot list '{}': {}", root.string(), ec.message()));
-    std::sort(entries.begin(), entries.end());
-    for (const fs::path& entry : entries) {
+    for (const fs::path& entry : RunFolderEntries(dir)) {
       const std::string id = entry.filename().string();
       std::error_code ignored;
       if (id.empty() || id.front() == '.' || !fs::is_directory(entry, ignored)) continue;  // not a run
-      present.insert(id);
+      in.present.insert(id);
       const RunInspection state = InspectRun(entry.string(), id);
       if (state.state == RunInspection::State::kFailed) {
-        report.failed.push_back(fmt::format("run {}: {}", id, state.problem));
+        report->failed.push_back(fmt::format("run {}: {}", id, state.problem));
         continue;
       }
       if (state.state == RunInspection::State::kDamaged) {
-        report.damaged.push_back(fmt::format("run {} ({}): {}", id, entry.string(), state.problem));
+        report->damaged.push_back(fmt::format("run {} ({}): {}", id, entry.string(), state.problem));
         continue;
       }
-      if (const auto it = runs.find(id); it != runs.end()) {
+      if (const auto it = in.runs.find(id); it != in.runs.end()) {
         if (it->second.manifest["files"] != state.manifest["files"]) {
-          report.damaged.push_back(fmt::format("run {}: '{}' and '{}' hold different data for the same run",
-                                               id, it->second.path.string(), entry.string()));
+          report->damaged.push_back(fmt::format("run {}: '{}' and '{}' hold different data for the same run",
+                                                id, it->second.path.string(), entry.string()));
         }
         continue;  // the same run in two folders (overlapping shards): once
       }
-      runs.emplace(id, Found{entry, state.manifest});
+      in.runs.emplace(id, FoundRun{entry, state.manifest});
     }
   }
-  // Runs of the study (study_runs.csv, written by every sweep of it) that have no folder at all
-  // never ran, or are still to run: the merged tables would be silently incomplete.
-  {
-    std::set<std::string> listed;
-    for (const std::string& dir : dirs) {
-      const fs::path index = fs::path(dir) / "study_runs.csv";
-      std::error_code ec;
-      if (!fs::exists(fs::symlink_status(index, ec))) continue;
-      std::string text, error;
-      if (!ReadInputFile(index.string(), std::size_t{64} << 20, &text, &error)) {
-        report.damaged.push_back("study_runs.csv: " + error);
-        continue;
-      }
-      std::istringstream lines(text);
-      std::string line;
-      std::getline(lines, line);  // header
-      for (int n = 2; std::getline(lines, line); ++n) {
-        const auto a = line.find(',');
-        const auto b = a == std::string::npos ? a : line.find(',', a + 1);
-        const std::string id = b == std::string::npos ? "" : line.substr(a + 1, b - a - 1);
-        if (id.size() != 16 || id.find_first_not_of("0123456789abcdef") != std::string::npos) {
-          report.damaged.push_back(fmt::format("study_runs.csv ({}): line {} is not index,run_id,axes",
-                                               index.string(), n));
-          break;
-        }
-        listed.insert(id);
-      }
+  return in;
+}
+
+// The run ids listed in the folders' study_runs.csv (written by every sweep of the study); an
+// unreadable or malformed list goes into the report.
+std::set<std::string> ListedRunIds(const std::vector<std::string>& dirs, MergeReport* report) {
+  std::set<std::string> listed;
+  for (const std::string& dir : dirs) {
+    const fs::path index = fs::path(dir) / "study_runs.csv";
+    std::error_code ec;
+    if (!fs::exists(fs::symlink_status(index, ec))) continue;
+    std::string text, error;
+    if (!ReadInputFile(index.string(), std::size_t{64} << 20, &text, &error)) {
+      report->damaged.push_back("study_runs.csv: " + error);
+      continue;
     }
-    for (const std::string& id : listed) {
-      if (!present.count(id)) {
-        report.damaged.push_back(fmt::format(
-            "run {}: listed in study_runs.csv but has no folder under runs/ (it never ran, or is "
-            "still to run)", id));
+    std::istringstream lines(text);
+    std::string line;
+    std::getline(lines, line);  // header
+    for (int n = 2; std::getline(lines, line); ++n) {
+      const auto a = line.find(',');
+      const auto b = a == std::string::npos ? a : line.find(',', a + 1);
+      const std::string id = b == std::string::npos ? "" : line.substr(a + 1, b - a - 1);
+      if (id.size() != 16 || id.find_first_not_of("0123456789abcdef") != std::string::npos) {
+        report->damaged.push_back(fmt::format("study_runs.csv ({}): line {} is not index,run_id,axes",
+                                              index.string(), n));
+        break;
       }
+      listed.insert(id);
     }
   }
-  // Every run's columns must agree (one gain space per merge).
-  std::string experiments_header, iterations_header;
+  return listed;
+}
+
+// Runs of the study that have no folder at all never ran, or are still to run: the merged
+// tables would be silently incomplete.
+void ReportMissingRuns(const std::vector<std::string>& dirs, const MergeInput& in, MergeReport* report) {
+  for (const std::string& id : ListedRunIds(dirs, report)) {
+    if (!in.present.count(id)) {
+      report->damaged.push_back(fmt::format(
+          "run {}: listed in study_runs.csv but has no folder under runs/ (it never ran, or is "
+          "still to run)", id));
+    }
+  }
+}
+
+struct MergedHeaders {
+  std::string experiments, iterations;
+};
+
+// Every run's columns must agree (one gain space per merge).
+MergedHeaders CommonHeaders(const std::map<std::string, FoundRun>& runs) {
+  MergedHeaders headers;
   for (const auto& [id, found] : runs) {
-    for (auto [file, header] : {std::pair{"experiments.csv", &experiments_header},
-                                std::pair{"iterations.csv", &iterations_header}}) {
+    for (auto [file, header] : {std::pair{"experiments.csv", &headers.experiments},
+                                std::pair{"iterations.csv", &headers.iterations}}) {
       const std::string first = FirstLine(found.path / file);
       if (header->empty()) *header = first;
       if (first != *header) {
@@ -725,22 +835,27 @@ MergeReport MergeRunFolders(const std::vector<std::string>& dirs, const std::str
       }
     }
   }
-  if (!report.damaged.empty() && !options.skip_damaged) {
-    std::string list;
-    for (const std::string& d : report.damaged) list += "\n  " + d;
-    throw DamagedRunsError(
-        fmt::format("merge: {} damaged or incomplete run folder{} (nothing written; sweep the study "
-                    "again to redo {}, or merge with --skip-damaged):{}",
-                    report.damaged.size(), report.damaged.size() == 1 ? "" : "s",
-                    report.damaged.size() == 1 ? "it" : "them", list),
-        report.damaged);
-  }
-  if (runs.empty()) {
-    throw ConfigError(fmt::format("merge: no complete run under {}/runs", fmt::join(dirs, "/runs, ")));
-  }
-  const fs::path out = out_dir;
-  for (auto [file, header] : {std::pair{"experiments.csv", &experiments_header},
-                              std::pair{"iterations.csv", &iterations_header}}) {
+  return headers;
+}
+
+// Damaged or incomplete folders stop the merge before anything is written, unless skip_damaged.
+void RefuseDamaged(const MergeReport& report, const MergeOptions& options) {
+  if (report.damaged.empty() || options.skip_damaged) return;
+  std::string list;
+  for (const std::string& d : report.damaged) list += "\n  " + d;
+  throw DamagedRunsError(
+      fmt::format("merge: {} damaged or incomplete run folder{} (nothing written; sweep the study "
+                  "again to redo {}, or merge with --skip-damaged):{}",
+                  report.damaged.size(), report.damaged.size() == 1 ? "" : "s",
+                  report.damaged.size() == 1 ? "it" : "them", list),
+      report.damaged);
+}
+
+// out_dir/{experiments,iterations,runs}.csv from the runs, in run-id order.
+void WriteMergedTables(const std::map<std::string, FoundRun>& runs, const MergedHeaders& headers,
+                       const fs::path& out) {
+  for (auto [file, header] : {std::pair{"experiments.csv", &headers.experiments},
+                              std::pair{"iterations.csv", &headers.iterations}}) {
     WriteFileAtomically(out / file, [&, file = file, header = header](std::ostream& s) {
       s << *header << "\n";
       for (const auto& [id, found] : runs) {
@@ -751,7 +866,22 @@ MergeReport MergeRunFolders(const std::vector<std::string>& dirs, const std::str
   std::map<std::string, nlohmann::json> manifests;
   for (const auto& [id, found] : runs) manifests[id] = found.manifest;
   WriteFileAtomically(out / "runs.csv", RunsTable(manifests));
-  report.merged = static_cast<int>(runs.size());
+}
+
+}  // namespace
+
+MergeReport MergeRunFolders(const std::vector<std::string>& dirs, const std::string& out_dir,
+                            const MergeOptions& options) {
+  MergeReport report;
+  const MergeInput in = FindRuns(dirs, &report);
+  ReportMissingRuns(dirs, in, &report);
+  const MergedHeaders headers = CommonHeaders(in.runs);
+  RefuseDamaged(report, options);
+  if (in.runs.empty()) {
+    throw ConfigError(fmt::format("merge: no complete run under {}/runs", fmt::join(dirs, "/runs, ")));
+  }
+  WriteMergedTables(in.runs, headers, out_dir);
+  report.merged = static_cast<int>(in.runs.size());
   return report;
 }
 
