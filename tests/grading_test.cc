@@ -245,7 +245,7 @@ TEST(GradingTest, ARunThatBeatsTheReferenceIsReportedNotFolded) {
   std::getline(in, row);
   EXPECT_THAT(row, HasSubstr("paper,1,nlopt-ln_bobyqa,0,"));
   UseShippedReference();
-  EXPECT_EQ(ShippedReferenceVersion(), "v3");
+  EXPECT_EQ(ShippedReferenceVersion(), "v4");
   fs::remove_all(dir);
 }
 
@@ -392,8 +392,12 @@ TEST(SuiteInstancesTest, OptimaAreInteriorInEveryProblem) {
       continue;
     }
     EXPECT_GE(shipped, 5) << p.name;
+    // A problem whose optimum reaches a bound in many instances says so (optimum_on_bound, in
+    // its description): it tests bound handling too, and needs only half its instances interior
+    // (docs/tuners.md#interior-optima); the others need 80 %.
+    const int percent = p.optimum_on_bound ? 50 : 80;
     for (std::size_t k = 0; k < interior.size(); ++k) {
-      EXPECT_GE(5 * interior[k], 4 * shipped)
+      EXPECT_GE(100 * interior[k], percent * shipped)
           << p.name << " gain " << k << " is interior in " << interior[k] << " of " << shipped;
     }
   }

@@ -75,7 +75,11 @@ const AnyOptions& TableDefaults(const R& registry, const std::string& table) {
 template <class R>
 class Tables {
  public:
-  explicit Tables(R& (*registry)()) : registry_(registry) {}
+  // Every table registered so far, at its defaults: a Config read or written from several
+  // threads then never inserts (only a table registered later is added on first access).
+  explicit Tables(R& (*registry)()) : registry_(registry) {
+    for (const auto* entry : registry_().tables()) tables_.Ensure(entry->table, entry->defaults);
+  }
 
   const R& registry() const { return registry_(); }
   // A table typed by its declared options: config.controller.options.Table<ArcController::Options>("arc").

@@ -51,8 +51,8 @@ std::vector<BenchmarkProblem> MakeProblems() {
   // Serial arms from URDF through KDL (docs/model.md#serial-manipulators-from-urdf-kdl), added
   // after the two-link problems so that no problem's id changes.
   const std::vector<BenchmarkProblem> serial = {
-      {"three-link-joints", "three-link-joints", "three-link planar arm (URDF/KDL), its three joints on sinusoids, one PD pair per joint [kp_1, kd_1, …, kp_3, kd_3]", 6, 0},
-      {"three-link-circle", "three-link-circle", "three-link planar arm (URDF/KDL), the end effector on a circle in the x–y plane (task-space constraint, h = 2), one PD pair per coordinate, [kp_1, kp_2, kd_2] tuned (kd_1 = 0.001 fixed: its optimum is 0)", 3, 0},
+      {"three-link-joints", "three-link-joints", "three-link planar arm (URDF/KDL), its three joints on sinusoids, one PD pair per joint [kp_1, kd_1, …, kp_3, kd_3]; some kp_j's optimum reaches its lower bound (instance 3 of 1–5, and 6, 7), so it also tests bound handling", 6, 0, 0, true},
+      {"three-link-circle", "three-link-circle", "three-link planar arm (URDF/KDL), the end effector on a circle in the x–y plane (task-space constraint, h = 2), one PD pair per coordinate, [kp_1, kp_2, kd_2] tuned (kd_1 = 0.001 fixed: its optimum is 0); kp_2's optimum reaches a bound in 2 of instances 1–5, so it also tests bound handling", 3, 0, 0, true},
       {"puma560-joints", "puma560-joints", "PUMA 560 (URDF/KDL, Armstrong et al. 1986), its six joints on sinusoids, one PD pair per joint (12 gains)", 12, 0},
   };
   std::vector<BenchmarkProblem> all;
