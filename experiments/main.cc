@@ -2,7 +2,9 @@
 //
 // Exit codes: 0 done; 1 a run failed (or a rerun differs); 2 bad input — a flag, a config or
 // study file, an output path that cannot be written — with a message naming the key or path, the
-// value and what was expected, and nothing written; 3 (merge, rerun) damaged run folders.
+// value and what was expected, and nothing written; 3 damaged run folders (merge, rerun) or a
+// file read back that cannot be trusted (DamagedFileError: a FIFO or a link in place of a cache
+// file, a file over its size limit); 128 + n when killed by signal n (temporaries removed).
 #include <charconv>
 #include <cmath>
 #include <iostream>
@@ -13,6 +15,7 @@
 
 #include "experiments/commands/commands.h"
 #include "experiments/config/config.h"
+#include "experiments/io/atomic_file.h"
 
 namespace {
 
@@ -50,12 +53,31 @@ void MakeRangeMessagesReadable(CLI::App& app) {
   }
 }
 
+// An empty value (`--kp ""`, `--controller ""`) is an error on every option that takes one,
+// never "not given": CLI11 would otherwise leave the default in place and say nothing.
+void RejectEmptyValues(CLI::App& app) {
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) RejectEmptyValues(*sub);
+  for (CLI::Option* option : app.get_options()) {
+    if (option->get_type_size_min() <= 0 || option->get_items_expected_min() <= 0) continue;  // a flag
+    option->check(CLI::Validator(
+        [](std::string& input) -> std::string {
+          if (input.find_first_not_of(" \t\r\n") == std::string::npos) {
+            return "an empty value is invalid: expected a value (leave the option out for its default)";
+          }
+          return std::string();
+        },
+        "", "NONEMPTY"));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   // Ceres logs its own termination lines through glog; tunebench reports every stop reason itself.
   google::InitGoogleLogging(argv[0]);
   FLAGS_minloglevel = google::GLOG_FATAL;
+  // SIGTERM / SIGINT / SIGHUP remove the temporaries of writes in flight: only whole files stay.
+  tunebench::InstallSignalCleanup();
   CLI::App app{
       "tunebench — compare controller tuners on closed-loop experiments.\n"
       "Reproduces 'Iterative feedback tuning for optimal repetitive constraint-following control "
@@ -75,6 +97,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterGradientCommand(app, &exit_code);
   app.set_version_flag("--version", tunebench::VersionText());
   MakeRangeMessagesReadable(app);
+  RejectEmptyValues(app);
   try {
     if (const std::string hint = tunebench::SuggestSubcommand(app, argc, argv); !hint.empty()) {
       std::cerr << "tunebench: error: " << hint << "\n";
@@ -90,6 +113,9 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::cerr << "tunebench: error: " << e.what() << "\n";
     return tunebench::kExitBadInput;
+  } catch (const tunebench::DamagedFileError& e) {
+    std::cerr << "tunebench: error: " << e.what() << "\n";
+    return tunebench::kExitDamagedRuns;
   } catch (const std::exception& e) {
     std::cerr << "tunebench: error: " << e.what() << "\n";
     return tunebench::kExitRunFailed;

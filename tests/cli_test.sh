@@ -219,12 +219,13 @@ kind = "random"
 key = "simulation.sample_time"
 values = [0.001, 0.05]
 TOML
-"$BIN" sweep "$WORK/failstudy.toml" --out "$WORK/swf" > "$WORK/swf.txt" 2> "$WORK/swf.err"
-check "failing run: sweep exits 0" test $? -eq 0
+"$BIN" sweep "$WORK/failstudy.toml" --out "$WORK/sw f" > "$WORK/swf.txt" 2> "$WORK/swf.err"
+check "failing run: sweep exits 1" test $? -eq 1
 check "failing run: reported" grep -q "2 run, 1 failed" "$WORK/swf.txt"
 check "failing run: reason on stderr" grep -q "diverged at t =" "$WORK/swf.err"
-"$BIN" merge "$WORK/swf" > /dev/null
-check "failing run: the other run merged" test "$(tail -n +2 "$WORK/swf/runs.csv" | wc -l)" -eq 1
+check "sweep's merge hint quotes the folder for a shell" grep -qF "tunebench merge '$WORK/sw f'" "$WORK/swf.txt"
+"$BIN" merge "$WORK/sw f" > /dev/null
+check "failing run: the other run merged" test "$(tail -n +2 "$WORK/sw f/runs.csv" | wc -l)" -eq 1
 
 # Figures: the commands call the plotting scripts; check them when matplotlib is installed.
 if /usr/bin/python3 -c 'import matplotlib, pandas' 2>/dev/null; then
@@ -451,6 +452,68 @@ unwritable "reproduce into a device" "/dev/null" reproduce --out /dev/null/x
 unwritable "compare-controllers into a device" "/dev/null" compare-controllers --out /dev/null/x
 unwritable "simulate over a device" "/dev/null" simulate --out /dev/null
 unwritable "simulate over a folder" "folder.csv" simulate --out "$WORK/folder.csv"
+
+# Trust nothing it did not write (issue 23).
+# 1. No code from the working folder: scripts and modules planted there never run.
+mkdir -p "$WORK/planted/notebooks-data"
+for f in plot_compare.py plotting.py; do
+  echo "open('$WORK/planted/RAN', 'w').write('$f')" > "$WORK/planted/notebooks-data/$f"
+  cp "$WORK/planted/notebooks-data/$f" "$WORK/planted/$f"
+done
+(cd "$WORK/planted" && "$BIN" landscape --points 3 --out out > /dev/null 2>&1)
+check "landscape in a folder with planted scripts: exit 0" test $? -eq 0
+check "landscape ran no planted script" test ! -e "$WORK/planted/RAN"
+# 2. Planted links are refused, naming them; their targets are untouched.
+mkdir -p "$WORK/ln/run"
+echo precious > "$WORK/victim"
+ln -s "$WORK/victim" "$WORK/ln/trace.csv"
+"$BIN" simulate --out "$WORK/ln/trace.csv" > /dev/null 2> "$WORK/err.txt"
+check "simulate through a planted link: exit 2" test $? -eq 2
+check "simulate names the link" grep -q "ln/trace.csv.*symbolic link" "$WORK/err.txt"
+ln -s "$WORK/victim" "$WORK/ln/run/config.toml"
+"$BIN" tune --tuner random --budget 2 --out "$WORK/ln/run" > /dev/null 2> "$WORK/err.txt"
+check "tune through a planted config.toml link: exit 2" test $? -eq 2
+check "tune names the link" grep -q "config.toml.*symbolic link" "$WORK/err.txt"
+check "planted links' target untouched" test "$(cat "$WORK/victim")" = precious
+# 3. A forged result in a manifest is a damaged run: merge and rerun exit 3.
+cp -r "$WORK/sw1" "$WORK/swforge"
+forged=$(ls "$WORK/swforge/runs" | head -1)
+sed -i 's/"best_J": [-0-9.e+]*/"best_J": 1e-09/' "$WORK/swforge/runs/$forged/manifest.json"
+"$BIN" merge "$WORK/swforge" > /dev/null 2> "$WORK/err.txt"
+check "merge of a forged result.best_J: exit 3" test $? -eq 3
+check "merge names the forged run and its checksum" grep -q "run $forged .*checksum" "$WORK/err.txt"
+"$BIN" rerun "$WORK/swforge/runs/$forged" > /dev/null 2>&1
+check "rerun of a forged result: exit 3" test $? -eq 3
+# 4. Deep TOML within the size limit is an error, not a crash; threads are capped.
+python3 -c 'print(".".join(["a"] * 50000) + " = 1")' > "$WORK/deep.toml"
+"$BIN" simulate --config "$WORK/deep.toml" > /dev/null 2> "$WORK/err.txt"
+check "a 50 000-level dotted key: exit 2" test $? -eq 2
+check "a deep key names the limit" grep -q "expected at most 64" "$WORK/err.txt"
+{ echo 'name = "deep"'; echo '[config]'; cat "$WORK/deep.toml"; } > "$WORK/deepstudy.toml"
+"$BIN" sweep "$WORK/deepstudy.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
+check "a deep study file: exit 2" test $? -eq 2
+# 5. Failures are failures: reproduce refuses a NaN result (here on 100000 threads, capped).
+printf '[tuner]\nbudget = 4\n' > "$WORK/budget4.toml"
+"$BIN" reproduce --config "$WORK/budget4.toml" --threads 100000 --grid 3 --no-figures \
+  --truth-dir "$WORK/rtruth" --out "$WORK/rnan" > /dev/null 2> "$WORK/err.txt"
+check "reproduce with tuner.budget = 4: exit 1 (no crash on 100000 threads)" test $? -eq 1
+check "reproduce: --threads capped at the cores" grep -q "more than the" "$WORK/err.txt"
+check "reproduce: the reason on stderr" grep -q "stopped after" "$WORK/err.txt"
+check "reproduce: REPORT.md says it failed" grep -q "FAILED" "$WORK/rnan/REPORT.md"
+for h in 1e-300 1; do
+  "$BIN" gradient --h "$h" > /dev/null 2> "$WORK/err.txt"
+  check "gradient --h $h: exit 2" test $? -eq 2
+  check "gradient --h $h: names --h" grep -q -- "--h = $h is invalid" "$WORK/err.txt"
+done
+"$BIN" simulate --kp "" > /dev/null 2> "$WORK/err.txt"
+check "simulate --kp '': exit 2" test $? -eq 2
+check "an empty value is named" grep -q "empty value" "$WORK/err.txt"
+"$BIN" tune --controller "" --out "$WORK/empty" > /dev/null 2>&1
+check "tune --controller '': exit 2" test $? -eq 2
+python3 -c 'print("[tuner]\nkind = \"" + "x" * 900000 + "\"")' > "$WORK/huge.toml"
+"$BIN" simulate --config "$WORK/huge.toml" > /dev/null 2> "$WORK/err.txt"
+check "a 900 KB value: exit 2" test $? -eq 2
+check "a 900 KB value is quoted short" test "$(wc -c < "$WORK/err.txt")" -lt 2000
 
 echo "cli: $pass passed, $fail failed"
 test "$fail" -eq 0

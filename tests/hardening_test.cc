@@ -157,32 +157,46 @@ TEST(NoShellTest, ShellQuoteReadsBackToTheSameWords) {
   EXPECT_FALSE(AnyNamed(dir.path(), "INJECTED"));
 }
 
-// DrawFigures runs notebooks-data/<script> from the working folder with the folder as one argv.
+// The plotting script gets the output folder as one argv entry, verbatim (made absolute: the
+// script runs in its own folder). The scripts are the installation's: RunPlottingScript is what
+// DrawFigures does once it has found one, here on scripts of a temporary folder.
 TEST(NoShellTest, DrawFiguresPassesTheFolderAsOneArgument) {
-  if (!RunProgram({"/usr/bin/python3", "-c", "import matplotlib, pandas"}, true).ok() &&
-      !RunProgram({"python3", "-c", "import matplotlib, pandas"}, true).ok()) {
+  if (PlottingPython().empty()) {
     GTEST_SKIP() << "matplotlib/pandas not installed: DrawFigures does not run a script";
   }
+  TempDir dir;
+  fs::create_directories(dir / "scripts");
+  Write(dir / "scripts" / "record_argv.py",
+        "import sys\n"
+        "with open(sys.argv[1] + '/argv.txt', 'w', encoding='utf-8', errors='surrogateescape') as f:\n"
+        "    f.write('|'.join(sys.argv[1:]))\n");
+  Write(dir / "scripts" / "fail.py", "import sys\nsys.exit(3)\n");
+  for (const std::string& name : kHostileNames) {
+    const fs::path folder = dir / "o" / name;
+    fs::create_directories(folder);
+    EXPECT_EQ(RunPlottingScript((dir / "scripts" / "record_argv.py").string(), folder.string()), "drawn") << name;
+    EXPECT_EQ(Read(folder / "argv.txt"), folder.string()) << name;  // one argument, verbatim
+  }
+  const std::string failed =
+      RunPlottingScript((dir / "scripts" / "fail.py").string(), (dir / "o" / kHostileNames[0]).string());
+  EXPECT_THAT(failed, HasSubstr("exit 3"));
+  EXPECT_THAT(failed, HasSubstr("'\\''"));  // the rerun command is quoted for a shell
+  EXPECT_FALSE(AnyNamed(dir.path(), "INJECTED"));
+}
+
+// A script planted in the working folder's notebooks-data/ is never run (tests/trust_test.cc
+// also plants the modules the real scripts import).
+TEST(NoShellTest, AScriptPlantedInTheWorkingFoldersNotebooksDataDoesNotRun) {
   TempDir dir;
   const fs::path cwd = fs::current_path();
   fs::current_path(dir.path());
   fs::create_directories("notebooks-data");
-  Write("notebooks-data/record_argv.py",
-        "import sys\n"
-        "with open(sys.argv[1] + '/argv.txt', 'w', encoding='utf-8', errors='surrogateescape') as f:\n"
-        "    f.write('|'.join(sys.argv[1:]))\n");
-  Write("notebooks-data/fail.py", "import sys\nsys.exit(3)\n");
-  for (const std::string& name : kHostileNames) {
-    const fs::path folder = dir / "o" / name;
-    fs::create_directories(folder);
-    EXPECT_EQ(DrawFigures("record_argv.py", folder.string()), "drawn") << name;
-    EXPECT_EQ(Read(folder / "argv.txt"), folder.string()) << name;  // one argument, verbatim
-  }
-  const std::string failed = DrawFigures("fail.py", (dir / "o" / kHostileNames[0]).string());
-  EXPECT_THAT(failed, HasSubstr("exit 3"));
-  EXPECT_THAT(failed, HasSubstr("'\\''"));  // the rerun command is quoted for a shell
+  fs::create_directories("out");
+  Write("notebooks-data/plot_planted.py", "open('RAN', 'w').write('x')\n");
+  const std::string result = DrawFigures("plot_planted.py", "out");
   fs::current_path(cwd);
-  EXPECT_FALSE(AnyNamed(dir.path(), "INJECTED"));
+  EXPECT_THAT(result, HasSubstr("not found"));
+  EXPECT_FALSE(fs::exists(dir / "RAN"));
 }
 
 // ------------------------------------------------------------- 2. only regular files
@@ -198,7 +212,7 @@ TEST(AtomicFileTest, RefusesFifosFoldersAndLinksToThemAndLeavesThemAlone) {
     const fs::path target = dir / name;
     const std::string error = ErrorOf<OutputError>([&] { WriteFileAtomically(target, "data\n"); });
     EXPECT_THAT(error, HasSubstr(target.string())) << name;
-    EXPECT_THAT(error, HasSubstr(name == std::string("dangling") ? "link to nothing" : "not"))
+    EXPECT_THAT(error, HasSubstr(name == std::string("dangling") ? "symbolic link" : "not"))
         << error;
   }
   EXPECT_TRUE(IsFifo(dir / "fifo"));
@@ -212,13 +226,18 @@ TEST(AtomicFileTest, RefusesFifosFoldersAndLinksToThemAndLeavesThemAlone) {
               HasSubstr("file"));
 }
 
-TEST(AtomicFileTest, FollowsALinkToARegularFile) {
+// A link to a regular file is refused too (it would carry the write outside the folder); the
+// link and its target are left alone (tests/trust_test.cc: links below the named folder).
+TEST(AtomicFileTest, RefusesALinkToARegularFile) {
   TempDir dir;
   Write(dir / "real.csv", "old\n");
   fs::create_symlink("real.csv", dir / "link.csv");
-  WriteFileAtomically(dir / "link.csv", "new\n");
+  const std::string error = ErrorOf<OutputError>([&] { WriteFileAtomically(dir / "link.csv", "new\n"); });
+  EXPECT_THAT(error, HasSubstr((dir / "link.csv").string()));
+  EXPECT_THAT(error, HasSubstr("symbolic link"));
   EXPECT_TRUE(fs::is_symlink(dir / "link.csv"));
-  EXPECT_EQ(Read(dir / "real.csv"), "new\n");
+  EXPECT_EQ(Read(dir / "real.csv"), "old\n");
+  EXPECT_FALSE(AnyContaining(dir.path(), ".tmp."));
 }
 
 TEST(AtomicFileTest, RemovesOrphanedTemporariesOfDeadProcesses) {

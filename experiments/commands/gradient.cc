@@ -15,6 +15,10 @@
 #include "lib/control/robust_controller.h"
 
 namespace tunebench {
+namespace {
+constexpr double kMinRelativeStep = 1e-12;
+constexpr double kMaxRelativeStep = 0.5;
+}  // namespace
 
 void RegisterGradientCommand(CLI::App& app, int* exit_code) {
   auto config_path = std::make_shared<std::string>();
@@ -49,6 +53,23 @@ void RegisterGradientCommand(CLI::App& app, int* exit_code) {
     std::string why;
     if (!IftTuner(config.tuner.options.Table<IftTuner::Options>("ift")).Accepts(setup.gains.box, &why)) throw ConfigError(why);
     const GainVector& rho = setup.gains.initial;
+    // Central differences at ρ_i (1 ± h): the steps must be other numbers than ρ_i (h = 1e-300
+    // would give [0, 0]) and stay positive (h = 1 would run at a gain of 0).
+    if (!(*h >= kMinRelativeStep && *h <= kMaxRelativeStep)) {
+      throw ConfigError(fmt::format(
+          "--h = {} is invalid: expected a relative finite-difference step in [{}, {}] (the "
+          "steps are ρ_i (1 ± h): they must differ from ρ_i in double precision and stay > 0)",
+          *h, kMinRelativeStep, kMaxRelativeStep));
+    }
+    for (Eigen::Index i = 0; i < rho.size(); ++i) {
+      const double lo = rho[i] * (1 - *h), hi = rho[i] * (1 + *h);
+      if (!(lo < rho[i] && rho[i] < hi && lo > 0)) {
+        throw ConfigError(fmt::format(
+            "--h = {} is invalid at gain {} = {}: its steps {} and {} do not bracket it with "
+            "positive gains; expected a larger --h (or a gain > 0)",
+            *h, setup.gains.box.name(static_cast<int>(i)), rho[i], lo, hi));
+      }
+    }
     const double s = config.tuner.options.Table<IftTuner::Options>("ift").injection_scale;
     ExperimentInput in;
     in.gains = rho;

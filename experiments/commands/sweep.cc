@@ -12,6 +12,7 @@
 
 #include "experiments/commands/commands.h"
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/figures.h"
 #include "experiments/setup/threads.h"
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
@@ -141,13 +142,18 @@ void RegisterSweepCommand(CLI::App& app, int* exit_code) {
       CheckOutputDir(o.out_dir, {"study_runs.csv"});
       const SweepReport r = RunSweep(study, o);
       std::cout << fmt::format("study '{}', shard {}/{}: {} runs, {} already complete, {} run, {} "
-                               "failed; results in {}/runs (combine with `tunebench merge {}`)\n",
+                               "failed; results in {}/runs (combine with `{}`)\n",
                                study.name, o.shard, o.num_shards, r.selected, r.skipped, r.ran,
-                               r.failed, o.out_dir, o.out_dir);
+                               r.failed, o.out_dir, ShellQuote({"tunebench", "merge", o.out_dir}));
       if (r.redone > 0) {
         std::cout << fmt::format("  {} of them were damaged run folders, run again\n", r.redone);
       }
-      *exit_code = kExitOk;
+      if (r.failed > 0) {
+        std::cerr << fmt::format("tunebench sweep: {} run{} failed (listed above); sweep again to "
+                                 "retry {}\n", r.failed, r.failed == 1 ? "" : "s",
+                                 r.failed == 1 ? "it" : "them");
+      }
+      *exit_code = r.failed > 0 ? kExitRunFailed : kExitOk;
     });
   }
 }

@@ -49,8 +49,8 @@ std::string TypeName(const toml::node& node) {
 
 [[noreturn]] void Fail(const std::string& key, const std::string& value,
                        const std::string& expected) {
-  throw ConfigError(
-      fmt::format("config key '{}' = {} is invalid: expected {}", key, value, expected));
+  throw ConfigError(fmt::format("config key '{}' = {} is invalid: expected {}",
+                                ShortenForMessage(key), ShortenForMessage(value), expected));
 }
 
 // Keys of the configs before components declared their own tables (one table per kind).
@@ -203,7 +203,7 @@ class TomlReader {
           throw ConfigError(fmt::format(
               "{}: config key '{}' = {} has moved: it is now '{}' (each component's options live "
               "in its own table; docs/configuration.md)",
-              source_, path, NodeRepr(node), moved));
+              source_, ShortenForMessage(path), NodeRepr(node), moved));
         }
         std::vector<std::string> siblings;
         for (const std::string& key : known_) {
@@ -219,7 +219,7 @@ class TomlReader {
           }
         }
         throw ConfigError(fmt::format("{}: unknown config key '{}' = {}: expected one of {}",
-                                      source_, path, NodeRepr(node),
+                                      source_, ShortenForMessage(path), NodeRepr(node),
                                       fmt::join(siblings, ", ")));
       }
     }
@@ -374,7 +374,67 @@ void RequireFiniteVector(const std::string& key, const std::vector<double>& v, s
 
 }  // namespace
 
+std::string ShortenForMessage(std::string_view text, std::size_t max_chars) {
+  if (text.size() <= max_chars) return std::string(text);
+  std::size_t cut = max_chars;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // UTF-8
+  return fmt::format("{}... ({} bytes in all)", text.substr(0, cut), text.size());
+}
+
+void CheckTomlNesting(std::string_view text, const std::string& source) {
+  int brackets = 0, dots = 0, line = 1;
+  const std::size_t n = text.size();
+  auto fail = [&](int level) {
+    throw ConfigError(fmt::format(
+        "{}:{}: the TOML input is nested {} levels deep (dotted keys, table headers, arrays and "
+        "inline tables counted together): expected at most {}",
+        source, line, level, kMaxTomlNesting));
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = text[i];
+    if (c == '#') {
+      while (i < n && text[i] != '\n') ++i;
+      --i;  // the newline is counted below
+      continue;
+    }
+    if (c == '"' || c == '\'') {
+      const bool triple = i + 2 < n && text[i + 1] == c && text[i + 2] == c;
+      const bool basic = c == '"';
+      i += triple ? 3 : 1;
+      for (; i < n; ++i) {
+        if (text[i] == '\n') {
+          ++line;
+          if (!triple) break;  // an unterminated string: toml++ reports it
+        }
+        if (basic && text[i] == '\\') {
+          ++i;
+          if (i < n && text[i] == '\n') ++line;
+          continue;
+        }
+        if (text[i] == c && (!triple || (i + 2 < n && text[i + 1] == c && text[i + 2] == c))) {
+          if (triple) {
+            i += 2;
+            while (i + 1 < n && text[i + 1] == c) ++i;  // """a"""" ends with a quote in it
+          }
+          break;
+        }
+      }
+      continue;
+    }
+    switch (c) {
+      case '\n': ++line; dots = 0; break;
+      case '[': case '{': ++brackets; dots = 0; break;
+      case ']': case '}': brackets = std::max(0, brackets - 1); dots = 0; break;
+      case '=': case ',': dots = 0; break;
+      case '.': ++dots; break;
+      default: break;
+    }
+    if (brackets + dots > kMaxTomlNesting) fail(brackets + dots);
+  }
+}
+
 Config ParseConfig(const std::string& toml_text, const std::string& source) {
+  CheckTomlNesting(toml_text, source);
   toml::table root;
   try {
     root = toml::parse(toml_text, source);

@@ -54,6 +54,18 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// At most `max_chars` bytes of `text` for a message (never cutting a UTF-8 character): longer
+// text is cut and ends with "... (N bytes in all)", so a 900 KB value is never echoed whole.
+std::string ShortenForMessage(std::string_view text, std::size_t max_chars = 200);
+
+// The deepest nesting a TOML input may have — dotted key parts, table headers' parts, arrays and
+// inline tables, counted together — checked before toml++ sees the text (its parser recurses per
+// level: 50 000 levels in a 100 KB file would overflow the stack).
+inline constexpr int kMaxTomlNesting = 64;
+// Throws ConfigError ("<source>:<line>: ... nested N levels deep ...: expected at most 64")
+// when `text` nests deeper than kMaxTomlNesting. Strings and comments are skipped.
+void CheckTomlNesting(std::string_view text, const std::string& source);
+
 // cost.lambda: a number >= 0, or "calibrated".
 struct LambdaSetting {
   bool calibrated = true;

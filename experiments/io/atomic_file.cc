@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <dirent.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -38,6 +39,23 @@ const char* KindOf(mode_t mode) {
   return "not a regular file";
 }
 
+// "cannot write 'X': 'L' is a symbolic link (to 'T'); ..." — `link` is the component of `path`
+// that is one (path itself, or a folder on its way).
+std::string LinkRefusal(const fs::path& path, const fs::path& link) {
+  char target[1024] = {0};
+  const ssize_t n = ::readlink(link.c_str(), target, sizeof target - 1);
+  std::string to = n > 0 ? std::string(target, static_cast<std::size_t>(n)) : std::string("?");
+  if (to.size() > 200) to = to.substr(0, 200) + "...";
+  if (link == path) {
+    return fmt::format("cannot write '{}': it is a symbolic link (to '{}'); refusing to write "
+                       "through a link in an output folder: remove it or choose another path",
+                       path.string(), to);
+  }
+  return fmt::format("cannot write '{}': '{}' is a symbolic link (to '{}'); refusing to follow a "
+                     "link below the output folder: remove it or choose another folder",
+                     path.string(), link.string(), to);
+}
+
 std::string HostName() {
   char host[256] = {0};
   if (::gethostname(host, sizeof host - 1) != 0 || host[0] == '\0') return "localhost";
@@ -46,8 +64,9 @@ std::string HostName() {
   return h;
 }
 
-// What an output target resolves to: the path to rename over (a link's regular target, or the
-// path itself); throws OutputError when it exists and is not a regular file.
+// Checks an output target: absent or a regular file. A symbolic link is refused whatever it
+// points to (a link planted in an output folder would carry the write outside it); anything
+// else that is not a regular file is refused too. Returns the path.
 fs::path ResolveOutputTarget(const fs::path& path) {
   struct stat st {};
   if (::lstat(path.c_str(), &st) != 0) {
@@ -59,23 +78,7 @@ fs::path ResolveOutputTarget(const fs::path& path) {
     throw OutputError(fmt::format("cannot write '{}': {}", path.string(), ErrnoText(errno)));
   }
   if (S_ISREG(st.st_mode)) return path;
-  if (S_ISLNK(st.st_mode)) {
-    struct stat target {};
-    if (::stat(path.c_str(), &target) != 0) {
-      throw OutputError(fmt::format(
-          "cannot write '{}': it is a symbolic link to nothing ({}); remove it or choose another path",
-          path.string(), ErrnoText(errno)));
-    }
-    if (!S_ISREG(target.st_mode)) {
-      throw OutputError(fmt::format(
-          "cannot write '{}': it is a symbolic link to {}, not to a regular file; refusing to "
-          "replace it", path.string(), KindOf(target.st_mode)));
-    }
-    std::error_code ec;
-    const fs::path real = fs::canonical(path, ec);
-    if (ec) throw OutputError(fmt::format("cannot write '{}': {}", path.string(), ec.message()));
-    return real;
-  }
+  if (S_ISLNK(st.st_mode)) throw OutputError(LinkRefusal(path, path));
   throw OutputError(fmt::format("cannot write '{}': it is {}, not a regular file; refusing to "
                                 "replace it", path.string(), KindOf(st.st_mode)));
 }
@@ -87,29 +90,6 @@ void CreateParents(const fs::path& target) {
   if (ec) {
     throw OutputError(fmt::format("cannot create the folder '{}' for '{}': {}",
                                   target.parent_path().string(), target.string(), ec.message()));
-  }
-}
-
-// Temporaries of earlier writes of `target` by processes of this host that have died.
-void RemoveOrphanedTemporaries(const fs::path& target, const std::string& host) {
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const std::string prefix = target.filename().string() + ".tmp." + host + ".";
-  std::error_code ec;
-  fs::directory_iterator it(dir, ec), end;
-  for (; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
-    // <prefix><pid>.<n>
-    const std::string rest = name.substr(prefix.size());
-    const auto dot = rest.find('.');
-    if (dot == std::string::npos) continue;
-    long pid = 0;
-    const auto [end_ptr, parse_error] = std::from_chars(rest.data(), rest.data() + dot, pid);
-    if (parse_error != std::errc() || end_ptr != rest.data() + dot || pid <= 0) continue;
-    if (pid == ::getpid()) continue;  // ours, in flight
-    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
-    std::error_code ignored;
-    if (it->is_regular_file(ignored)) fs::remove(it->path(), ignored);
   }
 }
 
@@ -172,15 +152,204 @@ void CheckTargetIsRegularOrAbsent(const fs::path& path) { (void)ResolveOutputTar
 
 }  // namespace
 
-void WriteFileAtomically(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+namespace {
+
+// Temporaries in flight, for the signal handler (InstallSignalCleanup): fixed slots, so that the
+// handler only reads plain memory and calls unlink (async-signal-safe).
+constexpr int kTempSlots = 256;
+constexpr std::size_t kTempPathMax = 4096;
+struct TempSlot {
+  std::atomic<int> state{0};  // 0 free, 1 being filled, 2 holds a path
+  char path[kTempPathMax];
+};
+TempSlot g_temp_slots[kTempSlots];
+
+// Registers `path` (absolute) while it exists; unregisters on destruction.
+class TempRegistration {
+ public:
+  explicit TempRegistration(const fs::path& path) {
+    const std::string text = path.string();
+    if (text.size() >= kTempPathMax) return;
+    for (int i = 0; i < kTempSlots; ++i) {
+      int expected = 0;
+      if (g_temp_slots[i].state.compare_exchange_strong(expected, 1)) {
+        std::memcpy(g_temp_slots[i].path, text.c_str(), text.size() + 1);
+        g_temp_slots[i].state.store(2);
+        slot_ = i;
+        return;
+      }
+    }
+  }
+  ~TempRegistration() {
+    if (slot_ >= 0) g_temp_slots[slot_].state.store(0);
+  }
+  TempRegistration(const TempRegistration&) = delete;
+  TempRegistration& operator=(const TempRegistration&) = delete;
+
+ private:
+  int slot_ = -1;
+};
+
+extern "C" void RemoveTemporariesAndDie(int sig) {
+  for (TempSlot& slot : g_temp_slots) {
+    if (slot.state.load() == 2) ::unlink(slot.path);
+  }
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);  // delivered when the handler returns: the process ends as the signal says
+}
+
+// An open folder descriptor, closed on destruction.
+class Fd {
+ public:
+  explicit Fd(int fd = -1) : fd_(fd) {}
+  ~Fd() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  Fd(Fd&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+  Fd& operator=(Fd&& o) noexcept {
+    if (this != &o) {
+      if (fd_ >= 0) ::close(fd_);
+      fd_ = o.fd_;
+      o.fd_ = -1;
+    }
+    return *this;
+  }
+  int get() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
+// The relative path's components; throws OutputError on an absolute path or "..".
+std::vector<std::string> ComponentsBelow(const fs::path& root, const fs::path& relative) {
+  if (relative.is_absolute() || relative.empty()) {
+    throw OutputError(fmt::format("cannot write '{}' below '{}': expected a relative path",
+                                  relative.string(), root.string()));
+  }
+  std::vector<std::string> parts;
+  for (const fs::path& part : relative) {
+    const std::string p = part.string();
+    if (p.empty() || p == ".") continue;
+    if (p == "..") {
+      throw OutputError(fmt::format("cannot write '{}': '..' would leave the output folder '{}'",
+                                    (root / relative).string(), root.string()));
+    }
+    parts.push_back(p);
+  }
+  if (parts.empty()) {
+    throw OutputError(fmt::format("cannot write '{}': expected a file name", (root / relative).string()));
+  }
+  return parts;
+}
+
+// Opens `root` (created with its parents when missing; a link there is the user's choice and is
+// followed), then each of `folders` below it, created when missing and opened with O_NOFOLLOW: a
+// symbolic link (or anything that is not a folder) at any of them is refused, naming it.
+Fd OpenFolderChain(const fs::path& root, const std::vector<std::string>& folders,
+                   const fs::path& whole) {
+  std::error_code ec;
+  if (!root.empty()) fs::create_directories(root, ec);
+  if (ec) {
+    throw OutputError(fmt::format("cannot create the folder '{}' for '{}': {}", root.string(),
+                                  whole.string(), ec.message()));
+  }
+  const fs::path open_root = root.empty() ? fs::path(".") : root;
+  Fd dir(::open(open_root.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (dir.get() < 0) {
+    const int error = errno;
+    if (error == ENOTDIR) {
+      throw OutputError(fmt::format("cannot write '{}': '{}' is not a folder", whole.string(),
+                                    open_root.string()));
+    }
+    throw OutputError(fmt::format("cannot write '{}': cannot open the folder '{}': {}",
+                                  whole.string(), open_root.string(), ErrnoText(error)));
+  }
+  fs::path at = root;
+  for (const std::string& name : folders) {
+    at /= name;
+    if (::mkdirat(dir.get(), name.c_str(), 0777) != 0 && errno != EEXIST) {
+      throw OutputError(fmt::format("cannot create the folder '{}' for '{}': {}", at.string(),
+                                    whole.string(), ErrnoText(errno)));
+    }
+    Fd next(::openat(dir.get(), name.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC));
+    if (next.get() < 0) {
+      const int error = errno;
+      struct stat st {};
+      if (::fstatat(dir.get(), name.c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0) {
+        if (S_ISLNK(st.st_mode)) throw OutputError(LinkRefusal(whole, at));
+        if (!S_ISDIR(st.st_mode)) {
+          throw OutputError(fmt::format("cannot write '{}': '{}' is {}, not a folder",
+                                        whole.string(), at.string(), KindOf(st.st_mode)));
+        }
+      }
+      throw OutputError(fmt::format("cannot write '{}': cannot open the folder '{}': {}",
+                                    whole.string(), at.string(), ErrnoText(error)));
+    }
+    dir = std::move(next);
+  }
+  return dir;
+}
+
+// The final component in the open folder: absent or a regular file (never a link).
+void CheckTargetAt(int dir, const std::string& name, const fs::path& whole) {
+  struct stat st {};
+  if (::fstatat(dir, name.c_str(), &st, AT_SYMLINK_NOFOLLOW) != 0) {
+    if (errno == ENOENT) return;
+    throw OutputError(fmt::format("cannot write '{}': {}", whole.string(), ErrnoText(errno)));
+  }
+  if (S_ISREG(st.st_mode)) return;
+  if (S_ISLNK(st.st_mode)) throw OutputError(LinkRefusal(whole, whole));
+  throw OutputError(fmt::format("cannot write '{}': it is {}, not a regular file; refusing to "
+                                "replace it", whole.string(), KindOf(st.st_mode)));
+}
+
+// Temporaries of earlier writes of `name` (in the open folder) by processes of this host that
+// have died.
+void RemoveOrphanedTemporariesAt(int dir, const std::string& name, const std::string& host) {
+  const std::string prefix = name + ".tmp." + host + ".";
+  const int listing = ::dup(dir);
+  if (listing < 0) return;
+  DIR* d = ::fdopendir(listing);
+  if (d == nullptr) {
+    ::close(listing);
+    return;
+  }
+  std::vector<std::string> orphans;
+  while (const dirent* e = ::readdir(d)) {
+    const std::string entry = e->d_name;
+    if (entry.size() <= prefix.size() || entry.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string rest = entry.substr(prefix.size());  // <pid>.<n>
+    const auto dot = rest.find('.');
+    if (dot == std::string::npos) continue;
+    long pid = 0;
+    const auto [end_ptr, parse_error] = std::from_chars(rest.data(), rest.data() + dot, pid);
+    if (parse_error != std::errc() || end_ptr != rest.data() + dot || pid <= 0) continue;
+    if (pid == ::getpid()) continue;  // ours, in flight
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
+    orphans.push_back(entry);
+  }
+  ::closedir(d);
+  for (const std::string& entry : orphans) {
+    struct stat st {};
+    if (::fstatat(dir, entry.c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISREG(st.st_mode)) {
+      ::unlinkat(dir, entry.c_str(), 0);
+    }
+  }
+}
+
+void WriteInFolder(int dir, const std::string& name, const fs::path& whole,
+                   const std::function<void(std::ostream&)>& write) {
   static std::atomic<unsigned> counter{0};
   static const std::string host = HostName();
-  const fs::path target = ResolveOutputTarget(path);
-  CreateParents(target);
-  RemoveOrphanedTemporaries(target, host);
-  const fs::path tmp =
-      target.string() + fmt::format(".tmp.{}.{}.{}", host, ::getpid(), counter++);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  CheckTargetAt(dir, name, whole);
+  RemoveOrphanedTemporariesAt(dir, name, host);
+  const std::string tmp_name = name + fmt::format(".tmp.{}.{}.{}", host, ::getpid(), counter++);
+  const fs::path tmp = whole.parent_path() / tmp_name;  // for messages and the signal handler
+  std::error_code ec;
+  const TempRegistration registration(fs::absolute(tmp, ec));
+  const int fd = ::openat(dir, tmp_name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0666);
   if (fd < 0) {
     throw std::runtime_error(
         fmt::format("cannot open '{}' for writing: {}", tmp.string(), ErrnoText(errno)));
@@ -205,24 +374,70 @@ void WriteFileAtomically(const fs::path& path, const std::function<void(std::ost
     if (::close(fd) != 0) {
       throw std::runtime_error(fmt::format("failed writing '{}': {}", tmp.string(), ErrnoText(errno)));
     }
-    // The target may have changed since it was checked: never rename over a non-regular file.
-    (void)ResolveOutputTarget(target);
-    if (::rename(tmp.c_str(), target.c_str()) != 0) {
+    // The target may have changed since it was checked: never rename over anything but a
+    // regular file (rename replaces a link itself, never its target, but refuse it all the same).
+    CheckTargetAt(dir, name, whole);
+    if (::renameat(dir, tmp_name.c_str(), dir, name.c_str()) != 0) {
       throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp.string(),
-                                           target.string(), ErrnoText(errno)));
+                                           whole.string(), ErrnoText(errno)));
     }
   } catch (...) {
     if (!closed) ::close(fd);
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
+    ::unlinkat(dir, tmp_name.c_str(), 0);
     throw;
   }
+}
+
+}  // namespace
+
+void WriteFileBelow(const fs::path& root, const fs::path& relative,
+                    const std::function<void(std::ostream&)>& write) {
+  const std::vector<std::string> parts = ComponentsBelow(root, relative);
+  const fs::path whole = root / relative;
+  const Fd dir = OpenFolderChain(root, {parts.begin(), parts.end() - 1}, whole);
+  WriteInFolder(dir.get(), parts.back(), whole, write);
+}
+
+void WriteFileBelow(const fs::path& root, const fs::path& relative, const std::string& content) {
+  WriteFileBelow(root, relative, [&](std::ostream& out) {
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+  });
+}
+
+void WriteFileAtomically(const fs::path& path, const std::function<void(std::ostream&)>& write) {
+  if (path.empty() || !path.has_filename()) {
+    throw OutputError(fmt::format("cannot write '{}': expected a file name", path.string()));
+  }
+  WriteFileBelow(path.parent_path(), path.filename(), write);
 }
 
 void WriteFileAtomically(const fs::path& path, const std::string& content) {
   WriteFileAtomically(path, [&](std::ostream& out) {
     out.write(content.data(), static_cast<std::streamsize>(content.size()));
   });
+}
+
+void CheckNoLinksBelow(const fs::path& root, const fs::path& relative) {
+  fs::path at = root;
+  for (const std::string& part : ComponentsBelow(root, relative)) {
+    at /= part;
+    struct stat st {};
+    if (::lstat(at.c_str(), &st) != 0) return;  // missing: created as a folder later
+    if (S_ISLNK(st.st_mode)) throw OutputError(LinkRefusal(root / relative, at));
+  }
+}
+
+void InstallSignalCleanup() {
+  struct sigaction action {};
+  action.sa_handler = RemoveTemporariesAndDie;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESETHAND;
+  for (int sig : {SIGTERM, SIGINT, SIGHUP}) {
+    struct sigaction old {};
+    // A signal ignored by whoever started us (nohup) stays ignored.
+    if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    ::sigaction(sig, &action, nullptr);
+  }
 }
 
 void CheckOutputDir(const std::string& dir, const std::vector<std::string>& files) {
@@ -319,6 +534,43 @@ bool ReadInputFile(const std::string& path, std::size_t max_bytes, std::string* 
   return failed == 0;
 }
 
+std::string ReadRegularFile(const fs::path& path, std::size_t max_bytes, const std::string& what) {
+  const std::string shown = path.string();
+  auto fail = [&](const std::string& why) -> DamagedFileError {
+    return DamagedFileError(fmt::format("{} '{}' {}", what, shown, why));
+  };
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOFOLLOW);
+  if (fd < 0) {
+    const int error = errno;
+    struct stat st {};
+    if (error == ELOOP && ::lstat(path.c_str(), &st) == 0 && S_ISLNK(st.st_mode)) {
+      throw fail("is a symbolic link: refusing to read through it (remove it)");
+    }
+    throw fail(fmt::format("cannot be read: {}", ErrnoText(error)));
+  }
+  const Fd owner(fd);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw fail(fmt::format("cannot be read: {}", ErrnoText(errno)));
+  if (!S_ISREG(st.st_mode)) {
+    throw fail(fmt::format("is {}, not a regular file: refusing to read it (remove it)",
+                           KindOf(st.st_mode)));
+  }
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
+    throw fail(fmt::format("has {} bytes, more than the limit of {} bytes for it: not read "
+                           "(damaged? remove it)", st.st_size, max_bytes));
+  }
+  std::string content;
+  content.reserve(static_cast<std::size_t>(st.st_size));
+  const int failed = ReadToEnd(fd, [&](const char* data, std::size_t n) {
+    if (content.size() + n > max_bytes) return false;  // grew while read
+    content.append(data, n);
+    return true;
+  });
+  if (failed == kReadStopped) throw fail(fmt::format("grew beyond the limit of {} bytes while read", max_bytes));
+  if (failed != 0) throw fail(fmt::format("cannot be read: {}", ErrnoText(failed)));
+  return content;
+}
+
 namespace {
 std::uint64_t Fnv1a64(std::uint64_t h, const char* data, std::size_t size) {
   return tunebench::Fnv1a64(std::string_view(data, size), h);
@@ -331,9 +583,11 @@ std::string Fnv1a64Hex(std::string_view data) {
 
 bool Fnv1a64HexOfFile(const fs::path& path, std::string* hex, std::uintmax_t* bytes,
                       std::string* error) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOFOLLOW);
   if (fd < 0) {
-    *error = errno == ENOENT ? std::string("missing") : ErrnoText(errno);
+    *error = errno == ENOENT  ? std::string("missing")
+             : errno == ELOOP ? std::string("a symbolic link, not a regular file")
+                              : ErrnoText(errno);
     return false;
   }
   struct stat st {};
@@ -361,6 +615,13 @@ bool Fnv1a64HexOfFile(const fs::path& path, std::string* hex, std::uintmax_t* by
 
 FileLock::FileLock(const fs::path& lock_file, bool wait, const std::string& what) {
   CreateParents(lock_file);
+  if (lock_file.has_parent_path()) {
+    struct stat st {};
+    if (::lstat(lock_file.parent_path().c_str(), &st) == 0 && S_ISLNK(st.st_mode)) {
+      throw OutputError(fmt::format("cannot lock {}: {}", what,
+                                    LinkRefusal(lock_file, lock_file.parent_path())));
+    }
+  }
   fd_ = ::open(lock_file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0666);
   if (fd_ < 0) {
     throw OutputError(fmt::format("cannot lock {}: cannot open '{}': {}", what, lock_file.string(),

@@ -27,24 +27,63 @@ class OutputError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// A file read back (a cache, a manifest, a shard) that cannot be trusted: not a regular file (a
+// FIFO, a device, a folder, a symbolic link), larger than its limit, or holding values that do
+// not verify. what() names the file and the problem. The program exits 3 (kExitDamagedRuns).
+class DamagedFileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // Calls write(stream) into a temporary file `<path>.tmp.<host>.<pid>.<n>` (created exclusively),
-// fsyncs it and renames it to `path`, creating parent folders. A symbolic link to a regular file
-// is followed (the link stays, its target is replaced). Temporaries of this host's processes that
-// are no longer alive (an interrupted earlier write) beside `path` are removed first.
+// fsyncs it and renames it to `path`, creating parent folders. The file is created with openat
+// in its opened folder with O_NOFOLLOW: a symbolic link at `path` is refused (OutputError naming
+// it), whatever it points to, so a link planted in an output folder never carries a write
+// outside it. Temporaries of this host's processes that are no longer alive (an interrupted
+// earlier write) beside `path` are removed first.
 // Throws OutputError when `path` exists and is not a regular file, or a parent is not a folder;
-// std::runtime_error (naming the path) on any other failure. The temporary is always removed.
+// std::runtime_error (naming the path) on any other failure. The temporary is always removed
+// (also on SIGTERM, SIGINT and SIGHUP once InstallSignalCleanup has run).
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(std::ostream&)>& write);
 void WriteFileAtomically(const std::filesystem::path& path, const std::string& content);
 
+// The same for `root / relative`, where `root` is the folder the user named (created when
+// missing; a link there is followed, the user chose it): every folder of `relative` below it is
+// opened (or created) with O_NOFOLLOW, relative to the folder above, so a symbolic link planted
+// at any component below `root` (`runs/<id>` → /etc) is refused with an OutputError naming it.
+// `relative` must not be absolute nor contain "..".
+void WriteFileBelow(const std::filesystem::path& root, const std::filesystem::path& relative,
+                    const std::function<void(std::ostream&)>& write);
+void WriteFileBelow(const std::filesystem::path& root, const std::filesystem::path& relative,
+                    const std::string& content);
+
+// Throws OutputError naming the first component of `relative` below `root` that is a symbolic
+// link (missing components are fine: they will be created as folders).
+void CheckNoLinksBelow(const std::filesystem::path& root, const std::filesystem::path& relative);
+
+// Installs handlers of SIGTERM, SIGINT and SIGHUP that remove the temporaries of the atomic
+// writes in flight and then end the process by the same signal (exit status 128 + n), so an
+// interrupted command leaves only whole files behind: a sweep or compare run again resumes.
+// Signals ignored at start (nohup) stay ignored. Called once by main().
+void InstallSignalCleanup();
+
+// Reads back a file this program wrote (`what` names it in messages: "ground-truth cache"):
+// opened with O_NONBLOCK | O_NOFOLLOW and checked with fstat before any read, so a FIFO, a
+// device, a folder or a symbolic link in its place is refused at once (never blocks), and a
+// file of more than max_bytes is refused before it is read. Throws DamagedFileError
+// ("<what> '<path>' is a FIFO (named pipe), not a regular file: ...").
+std::string ReadRegularFile(const std::filesystem::path& path, std::size_t max_bytes,
+                            const std::string& what);
+
 // Call at the start of a command, before any work: throws OutputError naming the path and the
 // reason unless `dir` is a writable folder, or can be created as one (its nearest existing
 // ancestor is a writable folder), and each of `files` (names inside `dir`) is absent or a regular
-// file. Writability is probed by creating and removing a temporary folder; nothing is left.
+// file (a symbolic link is refused, naming it). Writability is probed by creating and removing a temporary folder; nothing is left.
 void CheckOutputDir(const std::string& dir, const std::vector<std::string>& files = {});
 
 // The same for one output file (`simulate --out trace.csv`): `file` is absent or a regular file
-// (or a link to one), and its folder passes CheckOutputDir.
+// (not a symbolic link), and its folder passes CheckOutputDir.
 void CheckOutputFile(const std::string& file);
 
 // Reads a whole input file that must be a regular file (or a link to one) of at most max_bytes.

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <filesystem>
@@ -30,7 +31,8 @@ std::string ProgramStatus::Describe() const {
 }
 
 ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet,
-                         const std::vector<std::string>& extra_environment) {
+                         const std::vector<std::string>& extra_environment,
+                         const std::string& working_dir) {
   ProgramStatus status;
   if (argv.empty() || argv[0].empty()) {
     status.error = "no program given";
@@ -63,6 +65,13 @@ ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet,
   if (quiet) {
     ::posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
     ::posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  }
+  if (!working_dir.empty()) {
+    if (int rc = ::posix_spawn_file_actions_addchdir_np(&actions, working_dir.c_str()); rc != 0) {
+      ::posix_spawn_file_actions_destroy(&actions);
+      status.error = fmt::format("cannot run in '{}': {}", working_dir, std::strerror(rc));
+      return status;
+    }
   }
   // What this process has printed comes before what the child prints (stdout is a pipe, say).
   std::cout.flush();
@@ -119,44 +128,124 @@ std::string ShellQuote(const std::vector<std::string>& argv) {
   return line;
 }
 
-std::string DrawFigures(const std::string& script, const std::string& folder,
-                        const std::string& figure_cache) {
-  namespace fs = std::filesystem;
-  // The scripts beside the results (run from the repository root), else those of the source
-  // tree this program was built from.
-  fs::path path = fs::path("notebooks-data") / script;
+namespace {
+
+namespace fs = std::filesystem;
+
+// The folder of this program's executable (from /proc/self/exe), or empty.
+fs::path ProgramFolder() {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) path = fs::path(TUNEBENCH_SOURCE_DIR) / "notebooks-data" / script;
-  if (!fs::is_regular_file(path, ec)) return "not drawn: " + path.string() + " not found";
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : exe.parent_path();
+}
+
+// The python3 on PATH, looked up in absolute PATH entries only (an entry "" or "." would be the
+// working folder), or empty.
+std::string Python3OnPath() {
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return "";
+  std::string_view rest(path);
+  for (;;) {
+    const std::size_t colon = rest.find(':');
+    const std::string entry(rest.substr(0, colon));
+    if (!entry.empty() && entry.front() == '/') {
+      const fs::path candidate = fs::path(entry) / "python3";
+      if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    }
+    if (colon == std::string_view::npos) break;
+    rest.remove_prefix(colon + 1);
+  }
+  return "";
+}
+
+}  // namespace
+
+std::vector<std::string> PlottingScriptFolders() {
+  std::vector<std::string> folders;
+  if (const fs::path bin = ProgramFolder(); !bin.empty()) {
+    folders.push_back((bin / ".." / "share" / "tunebench" / "notebooks-data").lexically_normal().string());
+  }
+  std::error_code ec;
+  folders.push_back(fs::absolute(fs::path(TUNEBENCH_SOURCE_DIR) / "notebooks-data", ec)
+                        .lexically_normal()
+                        .string());
+  return folders;
+}
+
+std::string FindPlottingScript(const std::string& script) {
+  if (script.empty() || script.find('/') != std::string::npos || script == "." || script == "..") {
+    return "";
+  }
+  for (const std::string& folder : PlottingScriptFolders()) {
+    const fs::path path = fs::path(folder) / script;
+    std::error_code ec;
+    if (fs::is_regular_file(path, ec)) return path.string();
+  }
+  return "";
+}
+
+const std::string& PlottingPython() {
   // Debian's python3-matplotlib lives under /usr/bin/python3, which a pyenv or venv python3 on
   // PATH may not see.
   // Probed once per process, by finding the packages without importing them (an import of
-  // matplotlib and pandas takes about a second, which the script then spends again).
+  // matplotlib and pandas takes about a second, which the script then spends again), in
+  // isolated mode (-I: neither the working folder nor PYTHON* variables nor the user's
+  // site-packages are looked at).
   static const std::string python = [] {
-    for (const char* candidate : {"/usr/bin/python3", "python3"}) {
-      if (RunProgram({candidate, "-c",
+    std::vector<std::string> candidates = {"/usr/bin/python3"};
+    if (const std::string on_path = Python3OnPath(); !on_path.empty()) candidates.push_back(on_path);
+    for (const std::string& candidate : candidates) {
+      if (RunProgram({candidate, "-I", "-c",
                       "import importlib.util, sys; sys.exit(0 if all(importlib.util.find_spec(m) "
                       "for m in ('matplotlib', 'pandas')) else 1)"},
-                     /*quiet=*/true)
+                     /*quiet=*/true, {}, "/")
               .ok()) {
-        return std::string(candidate);
+        return candidate;
       }
     }
     return std::string();
   }();
+  return python;
+}
+
+std::string RunPlottingScript(const std::string& script_path, const std::string& folder,
+                              const std::string& figure_cache) {
+  std::error_code ec;
+  const fs::path script = fs::absolute(script_path, ec).lexically_normal();
+  const std::string out = fs::absolute(folder, ec).lexically_normal().string();
+  const std::string& python = PlottingPython();
   if (python.empty()) {
     return "not drawn: matplotlib/pandas are missing — install them with `apt-get install "
            "python3-matplotlib python3-pandas`, then run `" +
-           ShellQuote({"python3", path.string(), folder}) + "`";
+           ShellQuote({"python3", script.string(), out}) + "`";
   }
-  const std::vector<std::string> command = {python, path.string(), folder};
-  const ProgramStatus status = RunProgram(
-      command, /*quiet=*/false,
-      figure_cache.empty() ? std::vector<std::string>{}
-                           : std::vector<std::string>{"TUNEBENCH_FIGURE_CACHE=" + figure_cache});
+  // -E: no PYTHON* variable (PYTHONPATH, PYTHONHOME, PYTHONSTARTUP) is read; -s: no user
+  // site-packages. sys.path is the script's own folder and the interpreter's; the script runs in
+  // its own folder, so nothing in the working folder (a planted plotting.py or matplotlibrc)
+  // is read.
+  const std::vector<std::string> command = {python, "-E", "-s", script.string(), out};
+  std::vector<std::string> environment = {"PYTHONPATH=" + script.parent_path().string()};
+  if (!figure_cache.empty()) {
+    environment.push_back("TUNEBENCH_FIGURE_CACHE=" + fs::absolute(figure_cache, ec).lexically_normal().string());
+  }
+  const ProgramStatus status =
+      RunProgram(command, /*quiet=*/false, environment, script.parent_path().string());
   if (status.ok()) return "drawn";
   return "not drawn: the plotting script failed (" + status.Describe() + "): rerun `" +
          ShellQuote(command) + "`";
+}
+
+std::string DrawFigures(const std::string& script, const std::string& folder,
+                        const std::string& figure_cache) {
+  // Only the scripts of this installation (or of the source tree it was built from): never the
+  // working folder's, which may be a downloaded results folder.
+  const std::string path = FindPlottingScript(script);
+  if (path.empty()) {
+    std::string where;
+    for (const std::string& f : PlottingScriptFolders()) where += (where.empty() ? "" : " nor ") + f;
+    return "not drawn: " + script + " not found in " + where;
+  }
+  return RunPlottingScript(path, folder, figure_cache);
 }
 
 }  // namespace tunebench

@@ -10,8 +10,12 @@
 
 namespace tunebench {
 
-// Runs `<python> notebooks-data/<script> <folder>` with an interpreter that has matplotlib and
-// pandas (/usr/bin/python3, else python3 on PATH). Returns "drawn", or why not: what is missing
+// Runs `<python> -E -s <scripts>/<script> <folder>` with an interpreter that has matplotlib and
+// pandas (/usr/bin/python3, else python3 in an absolute PATH entry). <scripts> is the installed
+// data folder (<bin>/../share/tunebench/notebooks-data) or else the notebooks-data/ of the source
+// tree this program was built from — never the working folder, so running tunebench inside a
+// downloaded results folder never executes what it holds. The script runs in its own folder,
+// with sys.path = its folder and the interpreter's (no PYTHON* variables, no user site). Returns "drawn", or why not: what is missing
 // (with the command that installs it), or how the script failed (its exit status or signal),
 // each with the command to rerun it (shell-quoted for copying). figure_cache, when not empty,
 // is handed to the script as TUNEBENCH_FIGURE_CACHE: a folder of figures by the fingerprint of
@@ -34,8 +38,21 @@ struct ProgramStatus {
 // Runs argv[0] (looked up on PATH when it holds no '/') with the arguments argv[1..] exactly as
 // given — never through a shell — and waits for it. quiet: its stdout and stderr go to /dev/null.
 // extra_environment: NAME=value entries added to (or replacing) this process's environment.
+// working_dir, when not empty, is the child's working folder.
 ProgramStatus RunProgram(const std::vector<std::string>& argv, bool quiet = false,
-                         const std::vector<std::string>& extra_environment = {});
+                         const std::vector<std::string>& extra_environment = {},
+                         const std::string& working_dir = "");
+
+// The folders DrawFigures looks in for its scripts, in order (absolute paths).
+std::vector<std::string> PlottingScriptFolders();
+// The absolute path of `script` (a bare file name) in the first of PlottingScriptFolders() that
+// holds it, or "" (also for a name with a '/').
+std::string FindPlottingScript(const std::string& script);
+// The interpreter DrawFigures uses ("" when none has matplotlib and pandas).
+const std::string& PlottingPython();
+// What DrawFigures does once it has found its script: runs `script_path` (any path) on `folder`.
+std::string RunPlottingScript(const std::string& script_path, const std::string& folder,
+                              const std::string& figure_cache = "");
 
 // argv as one line a POSIX shell reads back to the same words (for messages only).
 std::string ShellQuote(const std::vector<std::string>& argv);

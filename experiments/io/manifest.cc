@@ -15,7 +15,8 @@
 #ifndef TUNEBENCH_VERSION
 #define TUNEBENCH_VERSION "unknown"
 #endif
-#include "build_info.h"  // generated at every build: TUNEBENCH_GIT_COMMIT, TUNEBENCH_GIT_DIRTY
+#include "build_info.h"
+#include "lib/core/random.h"  // generated at every build: TUNEBENCH_GIT_COMMIT, TUNEBENCH_GIT_DIRTY
 #ifndef TUNEBENCH_BUILD_TYPE
 #define TUNEBENCH_BUILD_TYPE "unknown"
 #endif
@@ -68,6 +69,37 @@ nlohmann::json NewManifest(const std::string& command) {
   j["host"] = host;
   j["started"] = ProcessStart();  // when the command began, not when its result was written
   return j;
+}
+
+std::string ManifestChecksum(const nlohmann::json& manifest) {
+  nlohmann::json covered = nlohmann::json::object();
+  if (manifest.is_object()) {
+    for (const std::string& key : kManifestChecksummedFields) {
+      if (manifest.contains(key)) covered[key] = manifest[key];
+    }
+  }
+  return fmt::format("{:016x}", Fnv1a64(covered.dump()));
+}
+
+void SealManifest(nlohmann::json* manifest) {
+  (*manifest)["checksum"] = {{"fnv1a64", ManifestChecksum(*manifest)},
+                             {"covers", kManifestChecksummedFields}};
+}
+
+std::string ManifestSealProblem(const nlohmann::json& manifest) {
+  if (!manifest.is_object() || !manifest.contains("checksum") || !manifest["checksum"].is_object() ||
+      !manifest["checksum"].contains("fnv1a64") || !manifest["checksum"]["fnv1a64"].is_string()) {
+    return "field 'checksum' is missing or not {\"fnv1a64\": \"16 hex digits\"} (written by an older "
+           "tunebench? sweep again to redo it)";
+  }
+  const std::string recorded = manifest["checksum"]["fnv1a64"].get<std::string>();
+  const std::string actual = ManifestChecksum(manifest);
+  if (recorded != actual) {
+    return fmt::format("its checksum {} is not the recorded {}: its result, identity or file "
+                       "checksums were changed after it was written (forged or damaged)",
+                       actual, recorded.substr(0, 40));
+  }
+  return "";
 }
 
 }  // namespace tunebench

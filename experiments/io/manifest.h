@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -20,5 +21,19 @@ nlohmann::json NewManifest(const std::string& command);
 
 // Current UTC time, ISO 8601.
 std::string UtcNow();
+
+// The fields of a run manifest that merge, rerun and a resumed sweep read (identity, result and
+// the data files' checksums), covered by its "checksum" entry.
+inline const std::vector<std::string> kManifestChecksummedFields = {
+    "run_id", "status", "tuner", "controller", "gain_names", "lambda", "axes", "result", "files"};
+
+// 16 hex digits of FNV-1a over the canonical JSON text of the manifest's checksummed fields
+// (those present): a forged result.best_J, a renamed gain or a changed file checksum no longer
+// matches.
+std::string ManifestChecksum(const nlohmann::json& manifest);
+// Sets manifest["checksum"] = {"fnv1a64": ManifestChecksum(manifest), "covers": [...]}.
+void SealManifest(nlohmann::json* manifest);
+// "" when manifest["checksum"] is present and matches; else what is wrong.
+std::string ManifestSealProblem(const nlohmann::json& manifest);
 
 }  // namespace tunebench

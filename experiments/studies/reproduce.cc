@@ -18,6 +18,7 @@
 #include "lib/sim/batch.h"
 #include "experiments/studies/verdict.h"
 #include "experiments/setup/setup.h"
+#include "experiments/setup/threads.h"
 #include "tuners/registry.h"
 #include "tuners/ift/ift_tuner.h"
 #include "lib/control/robust_controller.h"
@@ -167,7 +168,7 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
   ReproductionResult r;
   r.setup = std::make_shared<const StudySetup>(BuildSetup(config));
   const StudySetup& setup = *r.setup;
-  r.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  r.threads = ResolveThreads(options.threads, "reproduce");  // the rule of every command
   r.grid_points = options.grid_points;
   ChooseStepSize(setup, options, &r);
 
@@ -352,8 +353,41 @@ std::string ReproductionReport(const ReproductionResult& r) {
   return s.str();
 }
 
+namespace {
+
+// Why the result is no reproduction ("" when it is one): the p = 2 run must reach iterations 8
+// and 50 with finite J, and the landscape's optimum must be finite — else the report would print
+// "nan" as if it were a number.
+std::string ReproductionFailure(const ReproductionResult& r) {
+  if (r.runs.empty()) return "no IFT run was made";
+  const TuneSummary& s = r.runs[0].summary;
+  const auto& tr = s.trace;
+  const Config& c = r.setup->config;
+  const std::string limits = fmt::format(
+      "tuner.budget = {} experiments, tuner.max_iterations = {}; the paper's study needs 50 "
+      "iterations of about 3 experiments each", c.tuner.budget, c.tuner.max_iterations);
+  if (tr.size() <= 50) {
+    return fmt::format("the p = 2 IFT run stopped after {} iteration{} ({}: {}), so J at iteration "
+                       "{} is not defined ({})",
+                       tr.empty() ? 0 : tr.size() - 1, tr.size() == 2 ? "" : "s",
+                       ToString(s.reason), ShortenForMessage(s.message),
+                       tr.size() <= 8 ? 8 : 50, limits);
+  }
+  for (std::size_t i : {std::size_t{0}, std::size_t{8}, std::size_t{50}}) {
+    if (!std::isfinite(tr[i].J)) {
+      return fmt::format("J at iteration {} of the p = 2 IFT run is {} (the experiment did not "
+                         "complete)", i, tr[i].J);
+    }
+  }
+  if (!std::isfinite(r.landscape.best_J)) return "the landscape's optimum J* is not finite";
+  return "";
+}
+
+}  // namespace
+
 void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& options) {
   const fs::path out = options.out_dir;
+  const std::string failure = ReproductionFailure(r);
   if (!r.calibration_csv.empty()) WriteFileAtomically(out / "calibration.csv", r.calibration_csv);
   WriteIterationsCsv(out / "iterations_8.csv", r.runs[0].summary, 9);
   WriteIterationsCsv(out / "iterations_50.csv", r.runs[0].summary, 51);
@@ -375,7 +409,16 @@ void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& opti
                                     (fs::path(options.truth_dir) / "figures").string())
                       : "not drawn (--no-figures)";
   manifest["figures"] = figures;
-  WriteFileAtomically(out / "REPORT.md", ReproductionReport(r));
+  std::string report = ReproductionReport(r);
+  if (!failure.empty()) {
+    const std::size_t title_end = report.find("\n\n");
+    const std::string notice = fmt::format(
+        "**FAILED: this run is no reproduction.** {}. Its numbers below are not results.\n\n", failure);
+    report.insert(title_end == std::string::npos ? 0 : title_end + 2, notice);
+  }
+  WriteFileAtomically(out / "REPORT.md", report);
+  manifest["status"] = failure.empty() ? "complete" : "failed";
+  if (!failure.empty()) manifest["failure"] = failure;
   manifest["finished"] = UtcNow();
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");
   const auto& tr = r.runs[0].summary.trace;
@@ -389,7 +432,12 @@ void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& opti
 
 int RunReproduce(const Config& config, const ReproduceOptions& options) {
   std::cout << "tunebench reproduce: writing to " << options.out_dir << "\n";
-  WriteReproduction(ComputeReproduction(config, options), options);
+  const ReproductionResult r = ComputeReproduction(config, options);
+  WriteReproduction(r, options);
+  if (const std::string failure = ReproductionFailure(r); !failure.empty()) {
+    std::cerr << "tunebench reproduce: error: " << failure << " (REPORT.md says so)\n";
+    return 1;  // kExitRunFailed
+  }
   return 0;
 }
 

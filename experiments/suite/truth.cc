@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <optional>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -97,15 +98,17 @@ std::string GridProcedure(int points) {
 
 GroundTruth FromJson(const nlohmann::json& j, const std::string& key) {
   GroundTruth t;
-  if (!j.is_object() || j.value("key", "") != key || j.value("version", "") != kProcedureVersion) {
+  if (!j.is_object() || !j.contains("key") || !j["key"].is_string() || !j.contains("version") ||
+      !j["version"].is_string() || j["key"].get<std::string>() != key ||
+      j["version"].get<std::string>() != kProcedureVersion) {
     throw std::runtime_error("its key or procedure version does not match");
   }
   t.key = key;
   t.J_star = j.at("J_star").get<double>();
   t.names = j.at("names").get<std::vector<std::string>>();
   const auto rho = j.at("rho_star").get<std::vector<double>>();
-  if (rho.size() != t.names.size() || !std::isfinite(t.J_star)) {
-    throw std::runtime_error("rho_star and names differ in size, or J_star is not finite");
+  if (rho.empty() || rho.size() != t.names.size() || !std::isfinite(t.J_star)) {
+    throw std::runtime_error("rho_star is empty or differs from names in size, or J_star is not finite");
   }
   t.rho_star = Eigen::Map<const Eigen::VectorXd>(rho.data(), static_cast<Eigen::Index>(rho.size()));
   t.experiments = j.at("experiments").get<int>();
@@ -206,6 +209,55 @@ void CheckLandscapeAgainstSimulation(const StudySetup& setup, const Landscape& l
   }
 }
 
+// A cached truth must be this instance's: its gain names, ρ* finite and in the box, a positive
+// experiment count, and J(ρ*) rerun on this build to the cached J*'s bits (as a landscape is
+// checked), so a forged J* or ρ* is never reported.
+void CheckTruthAgainstSimulation(const StudySetup& setup, const GroundTruth& t) {
+  if (t.names != setup.gains.names) {
+    throw std::runtime_error(fmt::format("its gain names [{}] are not the instance's [{}]",
+                                         ShortenForMessage(fmt::format("{}", fmt::join(t.names, ", "))),
+                                         fmt::join(setup.gains.names, ", ")));
+  }
+  if (t.rho_star.size() != setup.gains.box.size() || !t.rho_star.allFinite() ||
+      !setup.gains.box.Contains(t.rho_star)) {
+    throw std::runtime_error(fmt::format(
+        "its rho_star [{}] is not a point of the instance's gain box",
+        ShortenForMessage(fmt::format("{}", fmt::join(t.rho_star.data(), t.rho_star.data() + t.rho_star.size(), ", ")))));
+  }
+  if (t.experiments < 1) {
+    throw std::runtime_error(fmt::format("its experiment count {} is not positive", t.experiments));
+  }
+  const std::vector<CostParts> parts =
+      BatchCostParts(*setup.clean_runner, {t.rho_star}, 1);
+  const double J = parts[0].Total(setup.lambda.value);
+  if (!(J == t.J_star)) {
+    throw std::runtime_error(fmt::format(
+        "its J_star = {} is not J(rho_star) = {} as this build computes it (forged, or the "
+        "simulation changed)", t.J_star, J));
+  }
+}
+
+// The largest cache file a `points`-per-axis landscape (or a multi-start truth) can need: four
+// numbers of at most ~30 characters per grid point, and 1 MiB for the rest.
+std::size_t MaxTruthFileBytes(int points) {
+  const std::size_t n = static_cast<std::size_t>(std::max(points, 0));
+  return (std::size_t{1} << 20) + n * n * 4 * 32;
+}
+
+// The cache file's JSON, or std::nullopt when there is none. A FIFO, a device, a folder or a link
+// in its place, or a file over the size limit, is a DamagedFileError naming it (it cannot be
+// replaced safely); anything else unreadable is a std::runtime_error (recomputed).
+std::optional<nlohmann::json> ReadCacheFile(const fs::path& file, int points) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(file, ec))) return std::nullopt;
+  const std::string text = ReadRegularFile(file, MaxTruthFileBytes(points), "ground-truth cache");
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) throw std::runtime_error("it is not valid JSON (truncated or damaged)");
+  return j;
+}
+
+struct NoCacheFile {};
+
 Config NoiseFree(Config config) {
   config.noise.sigma_y = config.noise.sigma_ydot = 0;
   return config;
@@ -272,19 +324,27 @@ GroundTruth CachedGroundTruth(const Config& config, const std::string& cache_dir
                               bool refresh, std::string* note, const ProgressCallback& progress) {
   const std::string key = TruthKey(config);
   const fs::path file = fs::path(cache_dir) / (key + ".json");
-  if (!refresh && fs::exists(file)) {
+  const Config clean = NoiseFree(config);
+  std::optional<StudySetup> built;
+  if (!refresh) {
     try {
-      std::ifstream in(file);
-      return FromJson(nlohmann::json::parse(in), key);
+      if (const std::optional<nlohmann::json> j = ReadCacheFile(file, config.compare.grid_points)) {
+        GroundTruth t = FromJson(*j, key);
+        built.emplace(BuildSetup(clean));
+        CheckTruthAgainstSimulation(*built, t);
+        return t;
+      }
+    } catch (const DamagedFileError&) {
+      throw;
     } catch (const std::exception& e) {
       if (note != nullptr) {
         *note = fmt::format("ground-truth cache '{}' could not be used ({}); recomputed",
-                            file.string(), e.what());
+                            file.string(), ShortenForMessage(e.what(), 400));
       }
     }
   }
-  const Config clean = NoiseFree(config);
-  const StudySetup setup = BuildSetup(clean);
+  if (!built) built.emplace(BuildSetup(clean));
+  const StudySetup& setup = *built;
   const ProgressCallback shown =
       progress ? progress : TerminalProgress(fmt::format("computing the ground truth ({})", key));
   Landscape land;
@@ -303,10 +363,11 @@ Landscape CachedLandscape(const StudySetup& setup, int points, const std::string
   const std::string key = TruthKey(clean);
   const fs::path file = fs::path(cache_dir) / (key + ".json");
   if (from_cache != nullptr) *from_cache = false;
-  if (!refresh && fs::exists(file)) {
+  if (!refresh) {
     try {
-      std::ifstream in(file);
-      const nlohmann::json j = nlohmann::json::parse(in);
+      const std::optional<nlohmann::json> read = ReadCacheFile(file, points);
+      if (!read) throw NoCacheFile();
+      const nlohmann::json& j = *read;
       FromJson(j, key);  // key, version and the truth's fields
       Landscape land = LandscapeFromJson(j, points, setup.lambda.value);
       if (land.names != std::vector<std::string>{setup.gains.box.name(0), setup.gains.box.name(1)}) {
@@ -315,6 +376,10 @@ Landscape CachedLandscape(const StudySetup& setup, int points, const std::string
       CheckLandscapeAgainstSimulation(setup, land, threads);
       if (from_cache != nullptr) *from_cache = true;
       return land;
+    } catch (const DamagedFileError&) {
+      throw;
+    } catch (const NoCacheFile&) {
+      // none yet: computed below
     } catch (const std::exception& e) {
       if (note != nullptr) {
         *note = fmt::format("landscape cache '{}' could not be used ({}); recomputed",

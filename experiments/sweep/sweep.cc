@@ -91,6 +91,7 @@ toml::table ParseFile(const fs::path& path, const std::string& what) {
   if (!ReadInputFile(path.string(), kMaxStudyFileBytes, &text, &error)) {
     throw ConfigError(fmt::format("{}: {} (expected a TOML file of at most 1 MiB)", what, error));
   }
+  CheckTomlNesting(text, path.string());
   try {
     return toml::parse(text, path.string());
   } catch (const toml::parse_error& e) {
@@ -535,14 +536,14 @@ struct SweepProgress {
 
 // A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes on;
 // its manifest is not "complete", so a later sweep tries it again.
-void RecordFailedRun(const SweepRun& run, const fs::path& dir, const std::string& error, std::mutex& print) {
+void RecordFailedRun(const SweepRun& run, const fs::path& out, const std::string& error, std::mutex& print) {
   nlohmann::json m;
   m["run_id"] = run.run_id;
   m["status"] = "failed";
   m["error"] = error;
   std::string also;
   try {
-    WriteFileAtomically(dir / "manifest.json", m.dump(2) + "\n");
+    WriteFileBelow(out, fs::path("runs") / run.run_id / "manifest.json", m.dump(2) + "\n");
   } catch (const std::exception& e2) {
     also = fmt::format(" (and its failure could not be recorded: {})", e2.what());
   }
@@ -572,12 +573,13 @@ void SweepOneRun(const SweepRun& run, const fs::path& out, SweepProgress* progre
     if (IsCompleteRun(dir.string())) {
       ++progress->elsewhere;
     } else {
-      const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes);
+      const TuningRunResult r = RunTuning(run.config, dir.string(), "sweep", run.axes,
+                                          /*batch_threads=*/1, out.string());
       if (r.reason == "failure") ++progress->failed;
     }
   } catch (const std::exception& e) {
     ++progress->failed;
-    RecordFailedRun(run, dir, e.what(), progress->print);
+    RecordFailedRun(run, out, e.what(), progress->print);
   }
   ShowProgress(progress);
 }
@@ -694,7 +696,7 @@ std::string RunsTable(const std::map<std::string, nlohmann::json>& manifests) {
   out << "run_id,repetition,status,tuner";
   for (const auto& k : axis_keys) out << "," << CsvField(k);
   out << ",reason,experiments,iterations,final_J,best_J";
-  for (const auto& g : gains) out << ",best_" << g;
+  for (const auto& g : gains) out << "," << CsvField("best_" + g);
   out << "\n";
   for (const auto& [id, m] : manifests) {
     const auto& res = m["result"];
@@ -781,9 +783,11 @@ std::set<std::string> ListedRunIds(const std::vector<std::string>& dirs, MergeRe
     const fs::path index = fs::path(dir) / "study_runs.csv";
     std::error_code ec;
     if (!fs::exists(fs::symlink_status(index, ec))) continue;
-    std::string text, error;
-    if (!ReadInputFile(index.string(), std::size_t{64} << 20, &text, &error)) {
-      report->damaged.push_back("study_runs.csv: " + error);
+    std::string text;
+    try {
+      text = ReadRegularFile(index, std::size_t{64} << 20, "study run list");
+    } catch (const DamagedFileError& e) {
+      report->damaged.push_back(std::string("study_runs.csv: ") + e.what());
       continue;
     }
     std::istringstream lines(text);
@@ -912,15 +916,18 @@ bool RerunAndCompare(const std::string& run_dir, std::string* report) {
   try {
     RunTuning(config, tmp.string(), "rerun");
     for (const std::string& file : kRunDataFiles) {
-      auto read = [](const fs::path& p) {
-        std::ifstream in(p, std::ios::binary);
-        return std::string(std::istreambuf_iterator<char>(in), {});
-      };
+      auto read = [](const fs::path& p) { return ReadRegularFile(p, std::size_t{1} << 30, "run file"); };
       const std::string a = read(dir / file), b = read(tmp / file);
       const bool same = !a.empty() && a == b;
       identical = identical && same;
       s << fmt::format("  {:16s} {} ({} bytes)\n", file, same ? "identical" : "DIFFERS", a.size());
     }
+    // The result the stored manifest records (what merge puts in runs.csv) must be the rerun's.
+    const nlohmann::json again = nlohmann::json::parse(
+        ReadRegularFile(tmp / "manifest.json", std::size_t{4} << 20, "run manifest"));
+    const bool same_result = again.contains("result") && again["result"] == stored.manifest["result"];
+    identical = identical && same_result;
+    s << fmt::format("  {:16s} {}\n", "manifest result", same_result ? "identical" : "DIFFERS");
   } catch (...) {
     std::error_code ignored;
     fs::remove_all(tmp, ignored);

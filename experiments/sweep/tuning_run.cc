@@ -22,9 +22,26 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// A CSV field: quoted when it holds a comma, a quote or a line break (a gain name from a URDF).
+std::string CsvCell(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string q(1, '"');
+  for (char c : text) {
+    q.push_back(c);
+    if (c == '"') q.push_back('"');
+  }
+  q.push_back('"');
+  return q;
+}
+
 std::string Join(const std::vector<std::string>& names, const std::string& prefix = "") {
   std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ",") + prefix + n;
+  for (const std::string& n : names) {
+    if (!out.empty()) out.push_back(',');
+    std::string cell = prefix;
+    cell.append(n);
+    out.append(CsvCell(cell));
+  }
   return out;
 }
 
@@ -180,13 +197,21 @@ RunInspection InspectRun(const std::string& run_dir, const std::string& expected
     out.problem = std::move(problem);
     return out;
   };
-  std::string text, error;
-  if (!ReadInputFile((dir / "manifest.json").string(), kMaxManifestBytes, &text, &error)) {
+  {
     std::error_code ec;
+    if (fs::is_symlink(fs::symlink_status(dir, ec))) {
+      return damaged(fmt::format("the run folder '{}' is a symbolic link, not a folder (planted? "
+                                 "remove it)", run_dir));
+    }
     if (!fs::exists(fs::symlink_status(dir / "manifest.json", ec))) {
       return damaged("manifest.json: missing (the run was interrupted, or is running)");
     }
-    return damaged("manifest.json: " + error);
+  }
+  std::string text;
+  try {
+    text = ReadRegularFile(dir / "manifest.json", kMaxManifestBytes, "run manifest");
+  } catch (const DamagedFileError& e) {
+    return damaged(std::string("manifest.json: ") + e.what());
   }
   nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (m.is_discarded()) return damaged("manifest.json: not valid JSON (truncated or damaged)");
@@ -200,6 +225,10 @@ RunInspection InspectRun(const std::string& run_dir, const std::string& expected
     return damaged(fmt::format("manifest.json: run_id '{}' is not the folder's run id '{}'",
                                m["run_id"].get<std::string>(), expected_run_id));
   }
+  if (status == "failed" && (m.contains("checksum") || m.contains("files"))) {
+    return damaged("manifest.json: status 'failed' but it records the checksums of a complete run "
+                   "(changed after it was written)");
+  }
   if (status == "failed") {
     out.state = RunInspection::State::kFailed;
     out.problem = m.contains("error") && m["error"].is_string() ? m["error"].get<std::string>()
@@ -211,6 +240,7 @@ RunInspection InspectRun(const std::string& run_dir, const std::string& expected
     return damaged(fmt::format("manifest.json: status '{}' is neither \"complete\" nor \"failed\"", status));
   }
   if (const std::string p = ManifestProblem(m); !p.empty()) return damaged(p);
+  if (const std::string p = ManifestSealProblem(m); !p.empty()) return damaged("manifest.json: " + p);
   for (const std::string& file : kRunDataFiles) {
     std::string hex, why;
     std::uintmax_t bytes = 0;
@@ -236,7 +266,17 @@ bool IsCompleteRun(const std::string& run_dir) {
 
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir, const std::string& command,
                           const std::vector<std::pair<std::string, std::string>>& axes,
-                          int batch_threads) {
+                          int batch_threads, const std::string& output_root) {
+  // Files go to root / below: every component below the root is checked not to be a link.
+  const fs::path root = output_root.empty() ? fs::path(run_dir) : fs::path(output_root);
+  const fs::path below = output_root.empty() ? fs::path() : fs::path(run_dir).lexically_relative(root);
+  if (!output_root.empty() && (below.empty() || *below.begin() == "..")) {
+    throw std::invalid_argument(fmt::format("RunTuning: '{}' is not below '{}'", run_dir, output_root));
+  }
+  if (!output_root.empty()) CheckNoLinksBelow(root, below);
+  auto write = [&](const std::string& name, const std::string& text) {
+    WriteFileBelow(root, below / name, text);
+  };
   const StudySetup setup = BuildSetup(config);
   TuningRunResult result;
   result.run_id = RunId(config);
@@ -284,9 +324,9 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   const std::string experiments_text = log.str();
   const std::string iterations_text =
       IterationsCsv(result.run_id, tuner->name(), setup.gains.names, summary);
-  WriteFileAtomically(dir / "config.toml", config_text);
-  WriteFileAtomically(dir / "experiments.csv", experiments_text);
-  WriteFileAtomically(dir / "iterations.csv", iterations_text);
+  write("config.toml", config_text);
+  write("experiments.csv", experiments_text);
+  write("iterations.csv", iterations_text);
   manifest["files"] = {{"config.toml", FileEntry(config_text)},
                        {"experiments.csv", FileEntry(experiments_text)},
                        {"iterations.csv", FileEntry(iterations_text)}};
@@ -298,7 +338,8 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   manifest["result"] = ResultJson(result, summary, setup.gains.names);
   manifest["status"] = "complete";
   manifest["finished"] = UtcNow();
-  WriteFileAtomically(dir / "manifest.json", manifest.dump(2) + "\n");
+  SealManifest(&manifest);
+  write("manifest.json", manifest.dump(2) + "\n");
   return result;
 }
 

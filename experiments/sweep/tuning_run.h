@@ -42,10 +42,14 @@ struct TuningRunResult {
 // `axes` (key → value text) goes into the manifest, so merged results can be grouped by it.
 // `batch_threads` is the tuner's batch workers (Problem::set_batch_threads; 0 = every core): 1 in
 // a sweep, which runs whole runs in parallel; the run's results do not depend on it.
+// `output_root`, when not empty, is the folder the user named, above run_dir (a sweep's --out):
+// a symbolic link at any component below it (runs/, runs/<id>, a file) is refused with an
+// OutputError naming it, so a planted link never takes a run's files outside the folder.
+// The manifest is sealed (SealManifest): its result and identity fields are checksummed too.
 TuningRunResult RunTuning(const Config& config, const std::string& run_dir,
                           const std::string& command = "tune",
                           const std::vector<std::pair<std::string, std::string>>& axes = {},
-                          int batch_threads = 1);
+                          int batch_threads = 1, const std::string& output_root = "");
 
 // The data files of a run folder whose checksums the manifest records.
 inline const std::vector<std::string> kRunDataFiles = {"config.toml", "experiments.csv",
@@ -64,7 +68,8 @@ struct RunInspection {
 // Checks run_dir: manifest.json is a regular file of valid JSON with status "complete" (or
 // "failed", as a sweep records a run that could not start) and every field of the right type
 // (run_id, tuner, gain_names, axes, result{reason, experiments, iterations, best_J, final_J,
-// best_gains}, files); and each data file is a regular file of the size and checksum recorded.
+// best_gains}, files), its "checksum" matches those fields (experiments/io/manifest.h: a forged
+// result.best_J is a damaged run); the folder is not a symbolic link; and each data file is a regular file of the size and checksum recorded.
 // A folder with no manifest (interrupted, or still running) is kDamaged. expected_run_id: the
 // run id the folder must hold (its name in a sweep), or empty.
 RunInspection InspectRun(const std::string& run_dir, const std::string& expected_run_id = "");

@@ -91,13 +91,15 @@ GaussianProcess::Options GpOptions(const BoTuner::Options& o, bool noisy) {
 }  // namespace
 
 bool BoTuner::Options::IsValid(std::string* error) const {
-  auto bad = [error](const char* key, const std::string& value, const char* expected) {
+  auto bad = [error](const char* key, const std::string& value, const std::string& expected) {
     *error = fmt::format("tuner.bo.{} = {} is invalid: expected {}", key, value, expected);
     return false;
   };
-  if (initial_points < 0) {
+  // Upper limits: the design, the candidates and the fits' starts drive memory and time
+  // (a Gaussian process of m points costs m² memory and m³ time), whatever the budget.
+  if (initial_points < 0 || initial_points > kMaxInitialPoints) {
     return bad("initial_points", std::to_string(initial_points),
-               "an integer >= 1, or 0 for max(2n + 1, 5)");
+               fmt::format("an integer in [1, {}], or 0 for max(2n + 1, 5)", kMaxInitialPoints));
   }
   if (!(std::isfinite(xi) && xi >= 0)) {
     return bad("xi", fmt::format("{}", xi), "a finite number >= 0");
@@ -105,11 +107,18 @@ bool BoTuner::Options::IsValid(std::string* error) const {
   if (!(std::isfinite(kappa) && kappa >= 0)) {
     return bad("kappa", fmt::format("{}", kappa), "a finite number >= 0");
   }
-  if (candidates < 1) return bad("candidates", std::to_string(candidates), "an integer >= 1");
-  if (acquisition_starts < 0) {
-    return bad("acquisition_starts", std::to_string(acquisition_starts), "an integer >= 0");
+  if (candidates < 1 || candidates > kMaxCandidates) {
+    return bad("candidates", std::to_string(candidates),
+               fmt::format("an integer in [1, {}]", kMaxCandidates));
   }
-  if (hyper_starts < 0) return bad("hyper_starts", std::to_string(hyper_starts), "an integer >= 0");
+  if (acquisition_starts < 0 || acquisition_starts > kMaxAcquisitionStarts) {
+    return bad("acquisition_starts", std::to_string(acquisition_starts),
+               fmt::format("an integer in [0, {}]", kMaxAcquisitionStarts));
+  }
+  if (hyper_starts < 0 || hyper_starts > kMaxHyperStarts) {
+    return bad("hyper_starts", std::to_string(hyper_starts),
+               fmt::format("an integer in [0, {}]", kMaxHyperStarts));
+  }
   if (!(std::isfinite(noise_floor) && noise_floor > 0 && noise_floor < 1)) {
     return bad("noise_floor", fmt::format("{}", noise_floor), "a number in (0, 1)");
   }

@@ -76,6 +76,10 @@ class BoTuner final : public Tuner {
   enum class Acquisition { kExpectedImprovement, kLowerConfidenceBound };
 
   struct Options {
+    static constexpr int kMaxInitialPoints = 10000;
+    static constexpr int kMaxCandidates = 1000000;
+    static constexpr int kMaxAcquisitionStarts = 1000;
+    static constexpr int kMaxHyperStarts = 1000;
     int initial_points = 0;  // design size including ρ0; 0 = max(2n + 1, 5); >= 1
     Acquisition acquisition = Acquisition::kExpectedImprovement;
     double xi = 0.0;     // EI margin ξ in output standard deviations, >= 0

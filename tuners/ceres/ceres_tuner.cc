@@ -62,14 +62,16 @@ bool CeresTuner::Options::IsValid(std::string* error) const {
         initial_trust_region_radius);
     return false;
   }
-  if (max_num_consecutive_invalid_steps < 0) {
+  if (max_num_consecutive_invalid_steps < 0 || max_num_consecutive_invalid_steps > 1000000) {
     *error = fmt::format(
-        "tuner.ceres.max_num_consecutive_invalid_steps = {} is invalid: expected >= 0",
+        "tuner.ceres.max_num_consecutive_invalid_steps = {} is invalid: expected an integer in "
+        "[0, 1000000]",
         max_num_consecutive_invalid_steps);
     return false;
   }
-  if (num_threads < 1) {
-    *error = fmt::format("tuner.ceres.num_threads = {} is invalid: expected >= 1", num_threads);
+  if (num_threads < 1 || num_threads > 1024) {
+    *error = fmt::format("tuner.ceres.num_threads = {} is invalid: expected an integer in [1, 1024]",
+                         num_threads);
     return false;
   }
   return true;

@@ -486,14 +486,19 @@ bool PagmoTuner::Options::IsValid(std::string* error) const {
     return false;
   };
   const int minimum = MinimumPopulationSize(algorithm);
-  if (population_size != 0 && population_size < minimum) {
+  if ((population_size != 0 && population_size < minimum) || population_size > kMaxPopulationSize) {
     return bad("population_size", std::to_string(population_size),
-               fmt::format("0 (the algorithm's rule) or >= {} for {}", minimum, NameOf(algorithm)));
+               fmt::format("0 (the algorithm's rule) or an integer in [{}, {}] for {} (a "
+                           "population is held in memory whole)",
+                           minimum, kMaxPopulationSize, NameOf(algorithm)));
   }
   if (!(std::isfinite(sigma0) && sigma0 > 0 && sigma0 <= 1)) {
     return bad("sigma0", fmt::format("{}", sigma0), "a number in (0, 1]");
   }
-  if (max_restarts < 0) return bad("max_restarts", std::to_string(max_restarts), "an integer >= 0");
+  if (max_restarts < 0 || max_restarts > kMaxRestarts) {
+    return bad("max_restarts", std::to_string(max_restarts),
+               fmt::format("an integer in [0, {}]", kMaxRestarts));
+  }
   if (!(std::isfinite(xtol) && xtol >= 0)) {
     return bad("xtol", fmt::format("{}", xtol), "a finite number >= 0");
   }

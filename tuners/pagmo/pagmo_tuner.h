@@ -65,6 +65,8 @@ class PagmoTuner final : public Tuner {
     // Individuals per generation; 0 = the algorithm's rule for n gains: CMA-ES and xNES
     // 4 + ⌊3 ln n⌋ (Hansen's λ; at least 5 and 4, pagmo's minima), jDE max(10, 5n) (pagmo needs
     // >= 7), PSO max(10, 5n). IPOP doubles it at each restart.
+    static constexpr int kMaxPopulationSize = 100000;
+    static constexpr int kMaxRestarts = 1000;
     int population_size = 0;
     // CMA-ES / xNES: initial standard deviation as a fraction of the box width in search
     // coordinates, (0, 1]; Hansen's 0.3 of the box when the optimum's location is unknown.
