@@ -18,6 +18,8 @@ add_library(tunebench_experiments
   studies/coco.cc
   studies/compare_report.cc
   studies/compare_tuners.cc
+  studies/graded_run.cc
+  studies/run_records.cc
   suite/problems.cc
   suite/truth.cc
   suite/reference.cc

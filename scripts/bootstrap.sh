@@ -17,6 +17,9 @@ PACKAGES=(
   libpagmo-dev
   # lib/model/kdl_manipulator.h: serial manipulators from URDF (Orocos KDL, kdl_parser, urdfdom)
   liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev
+  # python/: the `tunebench` Python module (pybind11, NumPy); examples/ and their tests drive it
+  # from SciPy and Optuna; zlib compresses compare's per-experiment table
+  pybind11-dev python3-pybind11 python3-dev python3-numpy python3-scipy python3-optuna zlib1g-dev
   # tests/slurm_test.sh starts its own single-node cluster from these (no system service is used)
   slurmctld slurmd slurm-client munge
 )

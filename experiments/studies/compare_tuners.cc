@@ -23,6 +23,8 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/setup/threads.h"
+#include "experiments/studies/graded_run.h"
+#include "experiments/studies/run_records.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
 #include "experiments/suite/landscape.h"
@@ -38,162 +40,24 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::uint64_t Mix(const std::string& text, int instance) {
-  return StreamSeed(Fnv1a64(text), static_cast<std::uint64_t>(instance));
-}
-
-// Runs the tuner's experiments and, beside each, what the grading needs: the noise-free trace
-// (a second, uncharged experiment when the problem is noisy) for J and for what the plant
-// suffered. Timed, so the report can split wall time. One per tuner run: not shared by threads.
-class GradingRunner final : public ExperimentRunner {
- public:
-  GradingRunner(std::shared_ptr<const ExperimentRunner> measured,
-                std::shared_ptr<const ExperimentRunner> clean, double lambda)
-      : measured_(std::move(measured)), clean_(std::move(clean)), lambda_(lambda) {}
-  int num_samples() const override { return measured_->num_samples(); }
-  int num_outputs() const override { return measured_->num_outputs(); }
-  double sample_time() const override { return measured_->sample_time(); }
-  bool noisy() const override { return measured_->noisy(); }
-  double output_noise_sigma() const override { return measured_->output_noise_sigma(); }
-  void Run(const ExperimentInput& input, Trace* trace) const override {
-    const auto start = std::chrono::steady_clock::now();
-    measured_->Run(input, trace);
-    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const Trace* clean = trace;
-    if (measured_->noisy()) {
-      clean_->Run(input, &shadow_);
-      clean = &shadow_;
-    }
-    const int n = clean->num_recorded;
-    last_clean_J_ = input.reference == nullptr && clean->status.ok() ? ComputeCost(*clean, lambda_) : kInf;
-    if (!clean->status.ok()) ++diverged_;
-    if (n > 0) {
-      peak_error_ = std::max(peak_error_, clean->y.topRows(n).cwiseAbs().maxCoeff());
-      peak_torque_ = std::max(peak_torque_, clean->tau.topRows(n).cwiseAbs().maxCoeff());
-    }
-  }
-  double last_clean_J() const { return last_clean_J_; }
-  double seconds() const { return seconds_; }
-  int diverged() const { return diverged_; }
-  double peak_error() const { return peak_error_; }
-  double peak_torque() const { return peak_torque_; }
-
- private:
-  std::shared_ptr<const ExperimentRunner> measured_, clean_;
-  double lambda_;
-  mutable Trace shadow_;
-  mutable double last_clean_J_ = kInf, seconds_ = 0, peak_error_ = 0, peak_torque_ = 0;
-  mutable int diverged_ = 0;
-};
-
-// After every experiment e: the noise-free J of the recommendation formed from experiments
-// 1 … e — the point the tuner would hand over (Problem::Recommend: IFT's iterate, CMA-ES's mean,
-// BO's posterior-mean minimiser, ...), or its best measured point while it never recommends
-// (Nevergrad's grading) — and the best noise-free J of the evaluated points (the oracle view).
-// A tuner recommends after an experiment, before the next one, so entry e is settled when
-// experiment e + 1 arrives (or at Finish): at gains an un-injected experiment of the run has
-// used (that one included; Ceres's and IFT's iterates mostly are), by that experiment's
-// noise-free J — the clean simulation is deterministic, so these are the bits a new run would
-// give; otherwise by one uncounted noise-free run, remembered too.
-class Recorder final : public ExperimentObserver {
- public:
-  Recorder(const GradingRunner& runner, const StudySetup& setup) : runner_(runner), setup_(setup) {}
-  void OnExperiment(const ExperimentRecord& r) override {
-    const double clean = runner_.last_clean_J();
-    if (!r.injected) graded_.emplace(Key(r.rho), clean);
-    Settle();
-    if (clean < best_clean_) {
-      best_clean_ = clean;
-      best_rho = r.rho;
-    }
-    if (!r.injected && r.ok && r.J == r.best_J && r.J < best_measured_) {
-      best_measured_ = r.J;
-      best_measured_clean_ = clean;
-      best_measured_rho_ = r.rho;
-    }
-    best.push_back(best_clean_);
-    recommended.push_back(best_measured_clean_);  // provisional: settled by the next event
-    open_ = true;
-  }
-  void OnRecommendation(const GainVector& rho) override {
-    explicit_ = true;
-    recommendation_ = rho;
-  }
-  // Settles the last entry (a recommendation made after the last experiment counts for it).
-  void Finish() { Settle(); }
-  // The recommendation at the end: the tuner's, or its best measured point.
-  GainVector final_recommendation() const { return explicit_ ? recommendation_ : best_measured_rho_; }
-  std::vector<double> best, recommended;
-  GainVector best_rho;
-
- private:
-  void Settle() {
-    if (!open_) return;
-    open_ = false;
-    if (explicit_) recommended.back() = Grade(recommendation_);
-  }
-  // The gains' bits: equal keys, equal inputs to the deterministic clean simulation.
-  static std::string Key(const GainVector& rho) {
-    return std::string(reinterpret_cast<const char*>(rho.data()),
-                       static_cast<std::size_t>(rho.size()) * sizeof(double));
-  }
-  double Grade(const GainVector& rho) {
-    const auto [it, inserted] = graded_.try_emplace(Key(rho), 0.0);
-    if (inserted) it->second = setup_.CleanJ(rho);
-    return it->second;
-  }
-
-  const GradingRunner& runner_;
-  const StudySetup& setup_;
-  // Noise-free J by gains, of the run's experiments and graded recommendations (≤ budget +
-  // recommendations entries).
-  std::unordered_map<std::string, double> graded_;
-  double best_clean_ = kInf, best_measured_ = kInf, best_measured_clean_ = kInf;
-  GainVector recommendation_, best_measured_rho_;
-  bool explicit_ = false, open_ = false;
-};
-
-CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::string& tuner, int r,
-                  const GainVector& start, double J0, std::uint64_t seed) {
-  const StudySetup& setup = *inst.setup;
-  const Config& config = setup.config;
-  CompareRun run;
-  run.instance = index;
-  run.tuner = tuner;
-  run.repetition = r;
-  run.rho0 = start;
-  run.J0 = J0;
-  auto grading = std::make_shared<GradingRunner>(
-      setup.RunnerWithNoiseSeed(StreamSeed(config.noise.seed ^ seed, static_cast<std::uint64_t>(r))),
-      setup.clean_runner, setup.lambda.value);
-  Problem problem(grading, setup.lambda.value, setup.gains.box, inst.budget());
-  Recorder recorder(*grading, setup);
+CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::string& tuner, const RunStart& start) {
+  GradedRun graded(inst, index, tuner, start);
   TuneOptions tune;
   tune.budget = inst.budget();
   tune.max_iterations = inst.budget();  // the budget is the binding limit
-  tune.seed = StreamSeed(config.compare.seed ^ 0x5bd1e995ULL ^ seed, static_cast<std::uint64_t>(r));
-  tune.observers = {&recorder};
+  tune.seed = graded.tuner_seed();
+  std::string reason, message;
+  double wall_seconds = 0;
   try {
-    const TuneSummary s = MakeTuner(tuner, config)->Tune(problem, start, tune);
-    run.reason = ToString(s.reason);
-    run.message = s.message;
-    run.wall_seconds = s.wall_seconds;
+    const TuneSummary s = MakeTuner(tuner, inst.setup->config)->Tune(graded.problem(), start.rho0, tune);
+    reason = ToString(s.reason);
+    message = s.message;
+    wall_seconds = s.wall_seconds;
   } catch (const std::exception& e) {  // a failed run ends with its reason; the study goes on
-    run.reason = "failure";
-    run.message = e.what();
+    reason = "failure";
+    message = e.what();
   }
-  recorder.Finish();
-  run.experiments = problem.experiments_used();
-  run.experiment_seconds = grading->seconds();
-  run.best_clean = recorder.best;
-  run.recommended_clean = recorder.recommended;
-  const GainVector final_recommendation = recorder.final_recommendation();
-  run.recommended = final_recommendation.size() ? final_recommendation : start;
-  run.best_rho = recorder.best_rho.size() ? recorder.best_rho : start;
-  run.diverged = grading->diverged();
-  run.peak_error = grading->peak_error();
-  run.peak_torque = grading->peak_torque();
-  return run;
+  return graded.Finish(std::move(reason), std::move(message), wall_seconds);
 }
 
 // The instances of the study: a suite or named problems, or the configuration's own problem.
@@ -319,30 +183,21 @@ struct Job {
   std::string tuner;
   int r;
 };
-
 // The study's runs in a fixed order (instance, tuner, repetition), with their shared starts.
 struct JobList {
   std::vector<Job> jobs;
-  std::vector<std::vector<GainVector>> starts;
-  std::vector<std::vector<double>> J0;
-  std::vector<std::uint64_t> seeds;
+  std::vector<std::vector<RunStart>> starts;  // per instance, per repetition
 };
 
-JobList BuildJobs(const Config& config, const CompareResult& result) {
+JobList BuildJobs(const Config& config, const CompareResult& result, bool native_runs) {
   const int R = config.compare.repetitions;
   JobList list;
   list.starts.resize(result.instances.size());
-  list.J0.resize(result.instances.size());
-  list.seeds.resize(result.instances.size());
   for (std::size_t k = 0; k < result.instances.size(); ++k) {
     const CompareInstance& inst = result.instances[k];
     // A noise variant is its own problem: its own starts and noise seeds (not its base's).
-    list.seeds[k] = inst.problem == "config" ? 0 : Mix(inst.problem, inst.instance);
-    for (int r = 0; r < R; ++r) {  // every tuner gets the same starts
-      Random rng(StreamSeed(config.compare.seed ^ list.seeds[k], static_cast<std::uint64_t>(r)));
-      list.starts[k].push_back(inst.setup->gains.DrawStart(rng));
-      list.J0[k].push_back(inst.setup->CleanJ(list.starts[k].back()));
-    }
+    for (int r = 0; r < R; ++r) list.starts[k].push_back(DrawRunStart(inst, r, config.compare.seed));
+    if (!native_runs) continue;
     for (const std::string& tuner : result.tuners) {
       std::string why;
       if (!MakeTuner(tuner, config)->Accepts(inst.setup->gains.box, &why)) continue;
@@ -368,9 +223,8 @@ void RunJobs(const JobList& list, const CompareOptions& options, CompareResult* 
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t m) {
     const std::size_t i = mine[m];
     const Job& job = list.jobs[i];
-    result->runs[i] = RunOne(result->instances[job.instance], job.instance, job.tuner, job.r,
-                             list.starts[job.instance][static_cast<std::size_t>(job.r)],
-                             list.J0[job.instance][static_cast<std::size_t>(job.r)], list.seeds[job.instance]);
+    result->runs[i] = RunOne(result->instances[job.instance], job.instance, job.tuner,
+                             list.starts[job.instance][static_cast<std::size_t>(job.r)]);
     const int n = ++finished;
     if (progress) {
       std::lock_guard<std::mutex> lock(print);
@@ -379,65 +233,40 @@ void RunJobs(const JobList& list, const CompareOptions& options, CompareResult* 
   });
 }
 
-nlohmann::json Numbers(const std::vector<double>& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr));
-  return a;
-}
-std::vector<double> FromNumbers(const nlohmann::json& a) {
-  std::vector<double> v;
-  for (const auto& x : a) v.push_back(x.is_null() ? kInf : x.get<double>());
-  return v;
-}
-GainVector ToGains(const std::vector<double>& v) {
-  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-}
-
 // Every run of a merged study, from the shards' files; each job must appear exactly once and
-// match the job list (problem, instance, tuner, repetition, start).
+// match the job list (problem, instance, tuner, repetition, start), every value verified
+// (RunFromJson) and the graded points re-simulated.
 void ReadShards(const JobList& list, const CompareOptions& options, CompareResult* result) {
   result->runs.assign(list.jobs.size(), CompareRun{});
   std::vector<int> seen(list.jobs.size(), 0);
+  // The most a shard can hold: every run of the study, and its config (≤ the config limit).
+  std::uintmax_t limit = 2u << 20;
+  for (const Job& job : list.jobs) {
+    const CompareInstance& inst = result->instances[job.instance];
+    limit += MaxRunJsonBytes(inst.budget(), inst.dimension);
+  }
   for (const std::string& dir : options.merge_dirs) {
     const fs::path file = fs::path(dir) / "shard_runs.json";
     try {
-      std::ifstream in(file);
-      if (!in) throw std::runtime_error("missing or unreadable");
-      const nlohmann::json j = nlohmann::json::parse(in);
-      if (j.at("jobs").get<std::size_t>() != list.jobs.size()) throw std::runtime_error("it belongs to another study (job count)");
+      const nlohmann::json j = nlohmann::json::parse(ReadRunFile(file, limit));
+      if (!j.is_object() || !j.at("jobs").is_number_unsigned() || j.at("jobs").get<std::size_t>() != list.jobs.size()) {
+        throw std::runtime_error("it belongs to another study (job count)");
+      }
+      if (!j.at("runs").is_array()) throw std::runtime_error("'runs' is not an array");
       for (const auto& r : j.at("runs")) {
+        if (!r.is_object() || !r.at("index").is_number_unsigned()) throw std::runtime_error("a run has no index");
         const std::size_t i = r.at("index").get<std::size_t>();
         if (i >= list.jobs.size()) throw std::runtime_error("a run index is out of range");
         const Job& job = list.jobs[i];
         const CompareInstance& inst = result->instances[job.instance];
-        if (r.at("problem") != inst.problem || r.at("instance") != inst.instance ||
-            r.at("tuner") != job.tuner || r.at("repetition") != job.r ||
-            r.at("J0").get<double>() != list.J0[job.instance][static_cast<std::size_t>(job.r)]) {
-          throw std::runtime_error(fmt::format("run {} does not match this study's run {}", i, i));
+        try {
+          CompareRun run = RunFromJson(r, inst, job.instance, list.starts[job.instance][static_cast<std::size_t>(job.r)]);
+          if (run.tuner != job.tuner) throw std::runtime_error(fmt::format("its tuner is '{}', expected '{}'", run.tuner, job.tuner));
+          result->runs[i] = std::move(run);
+        } catch (const std::exception& e) {
+          throw std::runtime_error(fmt::format("run {} ({} on {} instance {}, repetition {}): {}", i, job.tuner,
+                                               inst.problem, inst.instance, job.r, e.what()));
         }
-        CompareRun& run = result->runs[i];
-        run.instance = job.instance;
-        run.tuner = job.tuner;
-        run.repetition = job.r;
-        run.rho0 = list.starts[job.instance][static_cast<std::size_t>(job.r)];
-        run.J0 = r.at("J0").get<double>();
-        run.best_clean = FromNumbers(r.at("best_clean"));
-        run.recommended_clean = FromNumbers(r.at("recommended_clean"));
-        run.recommended = ToGains(r.at("recommended").get<std::vector<double>>());
-        run.best_rho = ToGains(r.at("best_rho").get<std::vector<double>>());
-        const std::size_t curve = run.best_clean.size();
-        if (run.recommended_clean.size() != curve || curve > static_cast<std::size_t>(inst.budget()) ||
-            run.recommended.size() != inst.setup->gains.size() || run.best_rho.size() != inst.setup->gains.size()) {
-          throw std::runtime_error(fmt::format("run {}: its curves or gains do not fit this study", i));
-        }
-        run.experiments = r.at("experiments").get<int>();
-        run.reason = r.at("reason").get<std::string>();
-        run.message = r.at("message").get<std::string>();
-        run.wall_seconds = r.at("wall_seconds").get<double>();
-        run.experiment_seconds = r.at("experiment_seconds").get<double>();
-        run.diverged = r.at("diverged").get<int>();
-        run.peak_error = r.at("peak_error").get<double>();
-        run.peak_torque = r.at("peak_torque").get<double>();
         ++seen[i];
       }
     } catch (const std::exception& e) {
@@ -452,6 +281,7 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
                                     result->instances[list.jobs[i].instance].instance, list.jobs[i].r, seen[i]));
     }
   }
+  VerifyRuns(result->runs, *result, "compare --merge");
 }
 
 // Points below J* − precision: reported (the reference is never lowered by a study).
@@ -815,17 +645,20 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
       result.problems.push_back(inst.problem);
     }
   }
-  ChooseTuners(config, &result);  // every name and dimension checked before anything runs
+  if (!options.recorded_only) ChooseTuners(config, &result);  // every name and dimension checked before anything runs
   std::cout << fmt::format("tunebench compare: {} tuners × {} problem instances ({} problems) × {} "
                            "repetitions × {} experiments\n",
                            result.tuners.size(), result.instances.size(), result.problems.size(),
                            result.repetitions, result.budget);
   References(&result, options);
-  const JobList jobs = BuildJobs(config, result);
+  const JobList jobs = BuildJobs(config, result, !options.recorded_only);
   if (!options.merge_dirs.empty()) {
     ReadShards(jobs, options, &result);
   } else {
     RunJobs(jobs, options, &result);
+  }
+  if (!options.external_dirs.empty() && options.num_shards == 1) {
+    AddRecordedRuns(options.external_dirs, "compare --external", config.compare.seed, jobs.starts, &result);
   }
   if (options.num_shards > 1) {  // one shard's runs: written raw, graded when merged
     result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -840,17 +673,9 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
 static nlohmann::json ShardRunsJson(const CompareResult& result) {
   nlohmann::json runs = nlohmann::json::array();
   for (std::size_t i : result.shard_jobs) {
-    const CompareRun& run = result.runs[i];
-    const CompareInstance& inst = result.instances[run.instance];
-    runs.push_back({{"index", i}, {"problem", inst.problem}, {"instance", inst.instance},
-                    {"tuner", run.tuner}, {"repetition", run.repetition}, {"J0", run.J0},
-                    {"best_clean", Numbers(run.best_clean)},
-                    {"recommended_clean", Numbers(run.recommended_clean)},
-                    {"recommended", std::vector<double>(run.recommended.data(), run.recommended.data() + run.recommended.size())},
-                    {"best_rho", std::vector<double>(run.best_rho.data(), run.best_rho.data() + run.best_rho.size())},
-                    {"experiments", run.experiments}, {"reason", run.reason}, {"message", run.message},
-                    {"wall_seconds", run.wall_seconds}, {"experiment_seconds", run.experiment_seconds},
-                    {"diverged", run.diverged}, {"peak_error", run.peak_error}, {"peak_torque", run.peak_torque}});
+    nlohmann::json run = RunToJson(result.runs[i], result.instances[result.runs[i].instance]);
+    run["index"] = i;
+    runs.push_back(std::move(run));
   }
   return {{"jobs", result.runs.size()}, {"runs", runs}};
 }

@@ -46,6 +46,10 @@ struct CompareOptions {
   // (shard_runs.json); --merge with the shards' folders grades them all, bit for bit as one run.
   int shard = 0, num_shards = 1;
   std::vector<std::string> merge_dirs;
+  // Run records of outside tuners (experiments/studies/run_records.h), graded beside the native
+  // runs; with `recorded_only`, no native tuner runs (the records are the whole study).
+  std::vector<std::string> external_dirs;
+  bool recorded_only = false;
 };
 
 // One (problem, instance) of the study, with its set-up and reference.
@@ -61,6 +65,15 @@ struct CompareInstance {
   int budget() const { return setup->config.compare.budget; }  // experiments per run
   // The finest gap this instance can grade: targets below it are "not gradable".
   double gap_precision() const { return reference.GapPrecision(); }
+};
+
+// One experiment of a run, as compare's per-experiment table keeps it.
+struct ExperimentRow {
+  GainVector rho;
+  double J = 0;        // measured (what the tuner saw; noisy on a noisy problem), +∞ if it failed
+  double J_clean = 0;  // noise-free J at ρ (uncharged, hidden from the tuner), +∞ if it failed
+  bool ok = true;      // the experiment completed
+  bool injected = false;  // a reference was injected (IFT's gradient experiments): J is not J(ρ)
 };
 
 // One tuner run on one instance.
@@ -81,6 +94,8 @@ struct CompareRun {
   double wall_seconds = 0, experiment_seconds = 0;
   int diverged = 0;                     // experiments that did not complete
   double peak_error = 0, peak_torque = 0;  // over every experiment, noise-free
+  std::vector<ExperimentRow> rows;      // every experiment, in order
+  bool external = false;                // read from a run record (an outside tuner or the archive)
 };
 
 struct TunerStatistics {
