@@ -37,6 +37,7 @@ find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(ZLIB REQUIRED)                 # experiments/io/gzip: compact tables and the run archive
 
 # Warnings are part of the contract: -Wall -Wextra -Wpedantic clean.
 add_library(tunebench_warnings INTERFACE)

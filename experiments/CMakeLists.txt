@@ -6,6 +6,7 @@ add_library(tunebench_experiments
   io/figures.cc
   io/manifest.cc
   io/trace_csv.cc
+  io/gzip.cc
   commands/compare.cc
   commands/compare_controllers.cc
   commands/gradient.cc
@@ -20,6 +21,9 @@ add_library(tunebench_experiments
   studies/compare_tuners.cc
   studies/graded_run.cc
   studies/run_records.cc
+  external/session.cc
+  external/protocol.cc
+  commands/external.cc
   suite/problems.cc
   suite/truth.cc
   suite/reference.cc
@@ -34,7 +38,7 @@ add_library(tunebench_experiments
 target_include_directories(tunebench_experiments PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tunebench_experiments
   PUBLIC tunebench_lib tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json CLI11::CLI11 TBB::tbb
-  PRIVATE tunebench_warnings NLopt::nlopt)
+  PRIVATE tunebench_warnings NLopt::nlopt ZLIB::ZLIB)
 target_link_libraries(tunebench_experiments PUBLIC tunebench_tuners)
 
 # Build facts for result manifests: the git commit and dirty flag are refreshed at every build.
@@ -49,7 +53,7 @@ target_include_directories(tunebench_experiments PRIVATE ${CMAKE_CURRENT_BINARY_
 set_source_files_properties(io/manifest.cc PROPERTIES COMPILE_DEFINITIONS
   "TUNEBENCH_VERSION=\"${PROJECT_VERSION}\";TUNEBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
-set_source_files_properties(io/figures.cc PROPERTIES COMPILE_DEFINITIONS
+set_source_files_properties(io/figures.cc studies/run_records.cc PROPERTIES COMPILE_DEFINITIONS
   "TUNEBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
 
 # The shipped references (experiments/suite/reference.h), compiled in so that every clone and

@@ -95,6 +95,8 @@ int main(int argc, char** argv) {
   tunebench::RegisterReferenceCommand(app, &exit_code);
   tunebench::RegisterSweepCommands(app, &exit_code);
   tunebench::RegisterGradientCommand(app, &exit_code);
+  tunebench::RegisterEvaluateCommand(app, &exit_code);
+  tunebench::RegisterInstanceCommand(app, &exit_code);
   app.set_version_flag("--version", tunebench::VersionText());
   MakeRangeMessagesReadable(app);
   RejectEmptyValues(app);

@@ -27,6 +27,9 @@ void RegisterProblemsCommand(CLI::App& app, int* exit_code);
 void RegisterTruthCommand(CLI::App& app, int* exit_code);
 void RegisterReferenceCommand(CLI::App& app, int* exit_code);
 void RegisterGradientCommand(CLI::App& app, int* exit_code);
+// Outside tuners (experiments/external/): evaluate, instance
+void RegisterEvaluateCommand(CLI::App& app, int* exit_code);
+void RegisterInstanceCommand(CLI::App& app, int* exit_code);
 // tune, sweep, merge, rerun
 void RegisterSweepCommands(CLI::App& app, int* exit_code);
 

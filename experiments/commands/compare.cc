@@ -13,6 +13,7 @@
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
+#include "experiments/studies/run_records.h"
 #include "experiments/setup/setup.h"
 #include "experiments/suite/landscape.h"
 #include "experiments/suite/problems.h"
@@ -51,6 +52,7 @@ struct CompareFlags {
   int repetitions = 0, budget = 0;
   std::string reference;  // a reference file instead of the shipped one
   std::string shard;      // "K/N"
+  bool against_archive = false;
 };
 
 void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
@@ -88,6 +90,16 @@ void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
   cmd->add_option("--merge", options.merge_dirs,
                   "grade the shards' folders together (the same flags and config as the shards)")
       ->delimiter(',');
+  cmd->add_option("--external", options.external_dirs,
+                  "folders of run records (an outside tuner's, from the Python module or `tunebench evaluate "
+                  "--out`): graded beside the native tuners")
+      ->delimiter(',');
+  cmd->add_flag("--against-archive", flags->against_archive,
+                "grade the --external records against the shipped archive of the native tuners' runs instead "
+                "of running the native tuners (needs --suite or --problems)");
+  cmd->add_option("--write-archive", options.archive_out,
+                  "also write every native run as a compact run record, one gzipped file per tuner, into this "
+                  "folder (how the shipped archive is made)");
   cmd->add_flag("!--no-figures", options.figures, "write the CSVs and summary only");
 }
 
@@ -126,6 +138,20 @@ void ResolveCompareOptions(CompareFlags* flags) {
   if (!options.instances.empty() && options.suite.empty() && options.problems.empty()) {
     throw ConfigError("--instances needs --suite or --problems");
   }
+  if (flags->against_archive) {
+    if (options.suite.empty() && options.problems.empty()) {
+      throw ConfigError("--against-archive needs --suite or --problems (the archive holds suite instances)");
+    }
+    if (!options.merge_dirs.empty() || options.num_shards > 1) {
+      throw ConfigError("--against-archive goes apart from --shard and --merge: nothing native is run");
+    }
+    options.external_dirs.push_back(RunArchiveFolder());
+    options.recorded_only = true;
+  }
+  if (!options.external_dirs.empty() && options.num_shards > 1) {
+    throw ConfigError("--external goes with one process or --merge, not with --shard: the records are graded, "
+                      "not run");
+  }
 }
 
 int RunCompareCommand(CompareFlags* flags) {
@@ -136,7 +162,7 @@ int RunCompareCommand(CompareFlags* flags) {
   // Before any work: a folder we cannot write is found now, not after the runs.
   CheckOutputDir(flags->options.out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
                                           "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
-                                          "SUMMARY.md", "manifest.json", "shard_runs.json"});
+                                          "SUMMARY.md", "manifest.json", "shard_runs.json", "experiments.csv.gz"});
   return RunCompare(config, flags->options);
 }
 

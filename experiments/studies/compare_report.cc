@@ -12,6 +12,7 @@
 
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/figures.h"
+#include "experiments/io/gzip.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/suite/problems.h"
@@ -29,6 +30,38 @@ std::string Gains(const std::vector<std::string>& names, const GainVector& v) {
     items.push_back(fmt::format("{}={}", names[static_cast<std::size_t>(i)], v[i]));
   }
   return fmt::format("{}", fmt::join(items, ";"));
+}
+
+// Every experiment of every run (tidy: one row per experiment), gzipped: problem, instance,
+// tuner, repetition, experiment, one column per gain name of the study (empty where a problem
+// has no such gain), the measured J, the noise-free J, whether it completed and whether a
+// reference was injected. Runs read from a compact archive have no rows and are not listed.
+void WriteExperiments(const CompareResult& result, const fs::path& out) {
+  std::vector<std::string> names;
+  for (const CompareInstance& inst : result.instances) {
+    for (const std::string& n : inst.setup->gains.names) {
+      if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+    }
+  }
+  std::string csv = fmt::format("problem,instance,tuner,repetition,experiment,{},J,J_clean,completed,injected\n",
+                                fmt::join(names, ","));
+  auto number = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : std::string("inf"); };
+  for (const CompareRun& run : result.runs) {
+    const CompareInstance& inst = result.instances[run.instance];
+    std::vector<int> column(names.size(), -1);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const auto& mine = inst.setup->gains.names;
+      const auto it = std::find(mine.begin(), mine.end(), names[k]);
+      if (it != mine.end()) column[k] = static_cast<int>(it - mine.begin());
+    }
+    for (std::size_t e = 0; e < run.rows.size(); ++e) {
+      const ExperimentRow& row = run.rows[e];
+      csv += fmt::format("{},{},{},{},{}", inst.problem, inst.instance, run.tuner, run.repetition, e + 1);
+      for (int c : column) csv += c < 0 ? std::string(",") : fmt::format(",{}", row.rho[c]);
+      csv += fmt::format(",{},{},{},{}\n", number(row.J), number(row.J_clean), row.ok ? 1 : 0, row.injected ? 1 : 0);
+    }
+  }
+  WriteFileAtomically(out / "experiments.csv.gz", Gzip(csv));
 }
 
 void WriteRuns(const CompareResult& result, const fs::path& out) {
@@ -294,7 +327,7 @@ std::string Summary(const CompareResult& result, const Config& config) {
         "experiments that diverged, the largest constraint error and the largest torque; per "
         "problem the gentlest tuner first. No problem declares a safe region yet.\n\n"
      << CostTable(result)
-     << "\nFiles: `runs.csv`, `curves.csv` (per experiment), `fixed_budget.csv`, `fixed_target.csv`, "
+     << "\nFiles: `runs.csv`, `curves.csv` (per experiment), `experiments.csv.gz` (every experiment: gains, measured and noise-free J), `fixed_budget.csv`, `fixed_target.csv`, "
         "`ecdf.csv` (per problem and pooled per dimension), `ranking.csv`, `reference.csv`, "
         "`beaten_reference.csv`, `ioh/` "
         "(IOHprofiler format for IOHanalyzer); figures `convergence`, `ecdf` (.pdf, .png).\n";
@@ -307,6 +340,7 @@ void WriteCompareResults(const CompareResult& result, const Config& config,
                          const CompareOptions& options) {
   const fs::path out = options.out_dir;
   WriteRuns(result, out);
+  WriteExperiments(result, out);
   WriteStatistics(result, out);
   WriteIohExport(result, out);
   WriteFileAtomically(out / "config.toml", ToToml(config));

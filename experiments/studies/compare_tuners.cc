@@ -60,6 +60,39 @@ CompareRun RunOne(const CompareInstance& inst, std::size_t index, const std::str
   return graded.Finish(std::move(reason), std::move(message), wall_seconds);
 }
 
+}  // namespace
+
+CompareInstance SuiteInstance(const Config& config, const BenchmarkProblem& p, int instance, double lambda,
+                              int budget_per_gain) {
+  CompareInstance inst;
+  inst.problem = p.name;
+  inst.base = p.base;
+  inst.instance = instance;
+  Config c = InstanceConfig(p, instance, lambda);
+  c.compare = config.compare;
+  if (budget_per_gain > 0) {
+    if (static_cast<long long>(budget_per_gain) * p.dimension > kMaxCompareBudget) {
+      throw ConfigError(fmt::format("--budget-per-gain = {} gives problem '{}' ({} gains) a budget of {}: "
+                                    "expected at most {} experiments per run",
+                                    budget_per_gain, p.name, p.dimension,
+                                    static_cast<long long>(budget_per_gain) * p.dimension, kMaxCompareBudget));
+    }
+    c.compare.budget = budget_per_gain * p.dimension;
+  }
+  // Every tuner table of the user's config reaches the instance; the instance keeps its gain
+  // space and ρ0 (the problem's), and compare sets budget and seed per run.
+  Config::Tuner tuner = config.tuner;
+  tuner.gains = c.tuner.gains;
+  tuner.initial_gains = c.tuner.initial_gains;
+  c.tuner = std::move(tuner);
+  inst.setup = std::make_shared<const StudySetup>(BuildSetup(c));
+  inst.dimension = inst.setup->gains.size();
+  inst.noise_sigma = inst.setup->config.noise.sigma_y;
+  return inst;
+}
+
+namespace {
+
 // The instances of the study: a suite or named problems, or the configuration's own problem.
 std::vector<CompareInstance> Instances(const Config& config, const CompareOptions& options) {
   std::vector<CompareInstance> out;
@@ -97,32 +130,7 @@ std::vector<CompareInstance> Instances(const Config& config, const CompareOption
   for (const std::string& name : problems) {
     const BenchmarkProblem& p = FindProblem(name);
     if (!lambda.count(p.base)) lambda[p.base] = ProblemLambda(p);
-    for (int i : instances) {
-      CompareInstance inst;
-      inst.problem = p.name;
-      inst.base = p.base;
-      inst.instance = i;
-      Config c = InstanceConfig(p, i, lambda[p.base]);
-      c.compare = config.compare;
-      if (options.budget_per_gain > 0) {
-        if (static_cast<long long>(options.budget_per_gain) * p.dimension > kMaxCompareBudget) {
-          throw ConfigError(fmt::format("--budget-per-gain = {} gives problem '{}' ({} gains) a budget of {}: "
-                                        "expected at most {} experiments per run",
-                                        options.budget_per_gain, p.name, p.dimension,
-                                        static_cast<long long>(options.budget_per_gain) * p.dimension,
-                                        kMaxCompareBudget));
-        }
-        c.compare.budget = options.budget_per_gain * p.dimension;
-      }
-      // Every tuner table of the user's config reaches the instance; the instance keeps its
-      // gain space and ρ0 (the problem's), and compare sets budget and seed per run.
-      Config::Tuner tuner = config.tuner;
-      tuner.gains = c.tuner.gains;
-      tuner.initial_gains = c.tuner.initial_gains;
-      c.tuner = std::move(tuner);
-      inst.setup = std::make_shared<const StudySetup>(BuildSetup(c));
-      out.push_back(std::move(inst));
-    }
+    for (int i : instances) out.push_back(SuiteInstance(config, p, i, lambda[p.base], options.budget_per_gain));
   }
   for (CompareInstance& inst : out) {
     inst.dimension = inst.setup->gains.size();
@@ -248,7 +256,7 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
   for (const std::string& dir : options.merge_dirs) {
     const fs::path file = fs::path(dir) / "shard_runs.json";
     try {
-      const nlohmann::json j = nlohmann::json::parse(ReadRunFile(file, limit));
+      const nlohmann::json j = nlohmann::json::parse(ReadRegularFile(file, static_cast<std::size_t>(limit), "shard file"));
       if (!j.is_object() || !j.at("jobs").is_number_unsigned() || j.at("jobs").get<std::size_t>() != list.jobs.size()) {
         throw std::runtime_error("it belongs to another study (job count)");
       }
@@ -696,6 +704,7 @@ int RunCompare(const Config& config, const CompareOptions& options) {
     return 0;
   }
   WriteCompareResults(result, config, options);
+  if (!options.archive_out.empty()) WriteRunArchive(result, options.archive_out);
   return 0;
 }
 

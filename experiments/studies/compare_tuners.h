@@ -50,6 +50,7 @@ struct CompareOptions {
   // runs; with `recorded_only`, no native tuner runs (the records are the whole study).
   std::vector<std::string> external_dirs;
   bool recorded_only = false;
+  std::string archive_out;  // non-empty: the native runs also go here as an archive
 };
 
 // One (problem, instance) of the study, with its set-up and reference.
@@ -151,6 +152,13 @@ struct CompareResult {
   // (J − J*)/(J_ref − J*) of the run's instance; +∞ for J = +∞.
   double Gap(const CompareRun& run, double J) const;
 };
+
+// Instance `instance` of a suite problem as compare meets it: its configuration with the study's
+// [compare] and [tuner.*] tables, λ = `lambda` (the problem's calibration), a budget of
+// budget_per_gain × dimension when budget_per_gain > 0, else compare.budget. No reference yet.
+struct BenchmarkProblem;
+CompareInstance SuiteInstance(const Config& config, const BenchmarkProblem& problem, int instance, double lambda,
+                              int budget_per_gain);
 
 // compare.budgets below `budget`, then the budget itself: the fixed-budget view's columns.
 std::vector<int> Budgets(const Config& config, int budget);

@@ -112,7 +112,6 @@ class Recorder final : public ExperimentObserver {
     best.push_back(best_clean_);
     recommended.push_back(best_measured_clean_);  // provisional: settled by the next event
     rows.push_back({r.rho, r.ok ? r.J : kInf, clean, r.ok, r.injected});
-    last_J = r.ok ? r.J : kInf;
     open_ = true;
   }
   void OnRecommendation(const GainVector& rho) override {
@@ -126,7 +125,6 @@ class Recorder final : public ExperimentObserver {
   std::vector<double> best, recommended;
   std::vector<ExperimentRow> rows;
   GainVector best_rho;
-  double last_J = kInf;
 
  private:
   void Settle() {
@@ -301,12 +299,17 @@ GradedRun::~GradedRun() = default;
 
 Problem& GradedRun::problem() { return state_->problem; }
 
-std::uint64_t GradedRun::tuner_seed() const {
-  return StreamSeed(state_->instance.setup->config.compare.seed ^ 0x5bd1e995ULL ^ state_->start.instance_seed,
-                    static_cast<std::uint64_t>(state_->start.repetition));
+std::uint64_t TunerSeed(const CompareInstance& inst, const RunStart& start) {
+  return StreamSeed(inst.setup->config.compare.seed ^ 0x5bd1e995ULL ^ start.instance_seed,
+                    static_cast<std::uint64_t>(start.repetition));
 }
 
-double GradedRun::last_measured_J() const { return state_->recorder.last_J; }
+std::uint64_t GradedRun::tuner_seed() const { return TunerSeed(state_->instance, state_->start); }
+
+double GradedRun::measured_J(int index) const {
+  const std::vector<ExperimentRow>& rows = state_->recorder.rows;
+  return index >= 0 && static_cast<std::size_t>(index) < rows.size() ? rows[static_cast<std::size_t>(index)].J : kInf;
+}
 
 CompareRun GradedRun::Finish(std::string reason, std::string message, double wall_seconds) {
   State& s = *state_;
@@ -336,7 +339,7 @@ CompareRun GradedRun::Finish(std::string reason, std::string message, double wal
   return run;
 }
 
-nlohmann::json RunToJson(const CompareRun& run, const CompareInstance& inst) {
+nlohmann::json RunToJson(const CompareRun& run, const CompareInstance& inst, bool with_rows) {
   nlohmann::json rows = nlohmann::json::array();
   for (const ExperimentRow& r : run.rows) {
     rows.push_back({Numbers(r.rho), std::isfinite(r.J) ? nlohmann::json(r.J) : nlohmann::json(nullptr),
@@ -350,7 +353,7 @@ nlohmann::json RunToJson(const CompareRun& run, const CompareInstance& inst) {
           {"experiments", run.experiments}, {"reason", run.reason}, {"message", run.message},
           {"wall_seconds", run.wall_seconds}, {"experiment_seconds", run.experiment_seconds},
           {"diverged", run.diverged}, {"peak_error", run.peak_error}, {"peak_torque", run.peak_torque},
-          {"rows", rows}};
+          {"rows", with_rows ? rows : nlohmann::json(nullptr)}};
 }
 
 CompareRun RunFromJson(const nlohmann::json& j, const CompareInstance& inst, std::size_t instance_index,
@@ -406,7 +409,7 @@ CompareRun RunFromJson(const nlohmann::json& j, const CompareInstance& inst, std
   run.diverged = Count(j, "diverged", 0, run.experiments);
   run.peak_error = NonNegative(j.at("peak_error"), "peak_error", false);
   run.peak_torque = NonNegative(j.at("peak_torque"), "peak_torque", false);
-  run.rows = ReadRows(j.at("rows"), run, box);
+  if (!j.at("rows").is_null()) run.rows = ReadRows(j.at("rows"), run, box);  // null: not kept (the archive)
   return run;
 }
 

@@ -35,6 +35,8 @@ std::uint64_t InstanceSeed(const CompareInstance& inst);
 // ρ0 of repetition r, drawn in the instance's start box from compare.seed (config.compare.seed of
 // the study), and J(ρ0) noise-free.
 RunStart DrawRunStart(const CompareInstance& inst, int repetition, std::uint64_t compare_seed);
+// The seed a native tuner gets for the run from `start` (TuneOptions::seed).
+std::uint64_t TunerSeed(const CompareInstance& inst, const RunStart& start);
 
 // A run in progress. The problem counts the experiments, the grading beside them is uncharged:
 // the noise-free J of each experiment and of each recommendation, what the plant suffered, and
@@ -51,8 +53,8 @@ class GradedRun {
   Problem& problem();
   // The seed a native tuner gets for this run (TuneOptions::seed).
   std::uint64_t tuner_seed() const;
-  // The measured J of the last experiment, as the problem's observers saw it.
-  double last_measured_J() const;
+  // The measured J of experiment `index` (from 0), as the problem's observers saw it.
+  double measured_J(int index) const;
   // Ends the run: the CompareRun with its curves, recommendation and rows. Call once.
   CompareRun Finish(std::string reason, std::string message, double wall_seconds);
 
@@ -63,10 +65,10 @@ class GradedRun {
 
 // The JSON of a run (compare's shard files, outside run records): every field of CompareRun,
 // +∞ written as null.
-nlohmann::json RunToJson(const CompareRun& run, const CompareInstance& inst);
+nlohmann::json RunToJson(const CompareRun& run, const CompareInstance& inst, bool with_rows = true);
 // The run of `j`, checked against the study: the instance's budget and dimension, the start's
 // bits, every count and curve (sizes, finite non-negative values, best-so-far non-increasing,
-// rows consistent with the curves). Throws std::runtime_error naming the field and value.
+// rows, when present, consistent with the curves). Throws std::runtime_error naming the field and value.
 CompareRun RunFromJson(const nlohmann::json& j, const CompareInstance& inst, std::size_t instance_index,
                        const RunStart& start);
 // Re-simulates what a run's grade rests on — the noise-free J of its final recommendation and of

@@ -1,9 +1,5 @@
 #include "experiments/studies/run_records.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -19,6 +15,8 @@
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include "experiments/io/atomic_file.h"
+#include "experiments/io/gzip.h"
 #include "experiments/io/manifest.h"
 #include "experiments/suite/reference.h"
 #include "tuners/registry.h"
@@ -90,10 +88,8 @@ Record ParseRecord(const nlohmann::json& j, const CompareResult& result) {
                                          "made)",
                                          Short(j.at("instance_key")), key));
   }
-  if (j.at("reference_version") != ShippedReferenceVersion()) {
-    throw std::runtime_error(fmt::format("it was graded with reference {}, this build has {}",
-                                         Short(j.at("reference_version")), ShippedReferenceVersion()));
-  }
+  // reference_version is informational: grades come from this build's reference of the same
+  // instance (the key), never from the record.
   r.run = j.at("run");
   if (!r.run.is_object() || r.run.value("tuner", "") != r.tuner || r.run.value("repetition", -1) != r.repetition) {
     throw std::runtime_error("its 'run' does not carry the header's tuner and repetition");
@@ -118,7 +114,8 @@ std::vector<fs::path> RecordFiles(const fs::path& dir, const std::string& source
     }
     if (it.depth() >= kMaxRecordDepth) it.disable_recursion_pending();
     const std::string name = it->path().filename().string();
-    const bool record = name.size() > 9 && (name.ends_with(".run.json") || name.ends_with(".runs.jsonl"));
+    const bool record = name.size() > 9 && (name.ends_with(".run.json") || name.ends_with(".runs.jsonl") ||
+                                            name.ends_with(".runs.jsonl.gz"));
     if (record && it->is_regular_file(ec) && !it->is_symlink(ec)) files.push_back(it->path());
   }
   if (ec) throw ConfigError(fmt::format("{}: cannot list '{}': {}", source, dir.string(), ec.message()));
@@ -148,31 +145,7 @@ std::uintmax_t MaxRunJsonBytes(int budget, int dimension) {
          per_experiment * static_cast<std::uintmax_t>(std::max(budget, 0));
 }
 
-std::string ReadRunFile(const fs::path& file, std::uintmax_t max_bytes) {
-  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC);
-  if (fd < 0) throw std::runtime_error(fmt::format("cannot open it: {}", std::strerror(errno)));
-  struct FdCloser {
-    int fd;
-    ~FdCloser() { ::close(fd); }
-  } closer{fd};
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) throw std::runtime_error(fmt::format("cannot stat it: {}", std::strerror(errno)));
-  if (!S_ISREG(st.st_mode)) throw std::runtime_error("it is not a regular file");
-  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
-    throw std::runtime_error(fmt::format("it holds {} bytes, more than its runs can take ({})", st.st_size, max_bytes));
-  }
-  std::string text(static_cast<std::size_t>(st.st_size), '\0');
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = ::read(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw std::runtime_error(fmt::format("cannot read it: {}", n < 0 ? std::strerror(errno) : "it shrank"));
-    done += static_cast<std::size_t>(n);
-  }
-  return text;
-}
-
-std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst) {
+std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst, bool with_rows) {
   nlohmann::json j = {{"format", "tunebench-run-record"},
                       {"format_version", kRunRecordFormatVersion},
                       {"tuner", run.tuner},
@@ -185,10 +158,24 @@ std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst) {
                       {"instance_key", InstanceKey(inst.setup->config)},
                       {"reference_version", ShippedReferenceVersion()},
                       {"tunebench", BuildInfo().value("version", "")},
-                      {"created", UtcNow()},
-                      {"run", RunToJson(run, inst)}};
+                      {"run", RunToJson(run, inst, with_rows)}};
   return j.dump() + "\n";
 }
+
+void WriteRunArchive(const CompareResult& result, const std::string& dir) {
+  for (const std::string& tuner : result.tuners) {
+    std::string text;
+    for (const CompareRun& run : result.runs) {
+      if (run.tuner != tuner || run.external) continue;
+      CompareRun compact = run;
+      compact.rows.clear();  // the curves and end points only: what grading reads
+      text += RunRecordLine(compact, result.instances[run.instance], false);
+    }
+    if (!text.empty()) WriteFileBelow(dir, tuner + ".runs.jsonl.gz", Gzip(text));
+  }
+}
+
+std::string RunArchiveFolder() { return (fs::path(TUNEBENCH_SOURCE_DIR) / "archive").string(); }
 
 std::string RunRecordFileName(const CompareInstance& inst, int repetition) {
   return fmt::format("{}-i{}-r{}.run.json", inst.problem, inst.instance, repetition);
@@ -224,9 +211,13 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
       try {
         std::uintmax_t limit = 0;
         for (const CompareInstance& inst : result->instances) limit = std::max(limit, MaxRunJsonBytes(inst.budget(), inst.dimension));
-        const bool lines = file.filename().string().ends_with(".runs.jsonl");
+        const std::string name = file.filename().string();
+        const bool gz = name.ends_with(".gz");
+        const bool lines = gz || name.ends_with(".runs.jsonl");
         if (lines) limit *= static_cast<std::uintmax_t>(result->instances.size()) * kMaxCompareRepetitions;
-        const std::string text = ReadRunFile(file, limit);
+        const std::string text = gz ? Gunzip(ReadRegularFile(file, static_cast<std::size_t>(limit), "run archive"),
+                                             static_cast<std::size_t>(limit))
+                                    : ReadRegularFile(file, static_cast<std::size_t>(limit), "run record");
         std::istringstream in(text);
         std::string line;
         int number = 0;

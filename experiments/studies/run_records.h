@@ -7,7 +7,7 @@
 //   {"format": "tunebench-run-record", "format_version": 1, "tuner", "problem", "instance",
 //    "repetition", "budget", "dimension", "noise_sigma", "instance_key", "reference_version",
 //    "tunebench", "created", "run": {...RunToJson...}}
-// or an archive file `*.runs.jsonl` with one such record per line. Reading refuses, naming the
+// or an archive file `*.runs.jsonl` (or `.runs.jsonl.gz`) with one such record per line. Reading refuses, naming the
 // file: another suite instance (its key), budget, noise level or reference version; a start
 // that is not this study's; values that do not fit (RunFromJson); and graded points that do not
 // re-simulate to the recorded bits.
@@ -35,12 +35,15 @@ bool IsValidRunTunerName(const std::string& name, std::string* error);
 // checked before a record or shard is parsed).
 std::uintmax_t MaxRunJsonBytes(int budget, int dimension);
 
-// A file's bytes, read without following a symlink or blocking on a FIFO, refused (naming it)
-// when it is not a regular file or holds more than `max_bytes`.
-std::string ReadRunFile(const std::filesystem::path& file, std::uintmax_t max_bytes);
-
-// The record of a run (its header from the instance) as one JSON line.
-std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst);
+// The record of a run (its header from the instance) as one JSON line; without its rows, the
+// compact form of the archive. Deterministic: equal runs give equal bytes.
+std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst, bool with_rows = true);
+// `dir/<tuner>.runs.jsonl.gz` for every native tuner of the study: its runs' records without
+// rows (an archive that `compare --external DIR` grades again without rerunning the tuners).
+void WriteRunArchive(const CompareResult& result, const std::string& dir);
+// The shipped archive: `archive/` of the source tree this binary was built from (data, never
+// code; not the working folder).
+std::string RunArchiveFolder();
 // The file name of a run's record.
 std::string RunRecordFileName(const CompareInstance& inst, int repetition);
 
