@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(TUNEBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUNEBENCH_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+option(TUNEBENCH_BUILD_PYTHON "Build the tunebench Python module (python/, pybind11)" ON)
 # AddressSanitizer + UndefinedBehaviorSanitizer (with float-cast-overflow), for a separate build
 # folder; not part of the default test command. scripts/sanitize.sh configures, builds and tests:
 #   cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTUNEBENCH_SANITIZE=ON
@@ -43,9 +44,30 @@ find_package(ZLIB REQUIRED)                 # experiments/io/gzip: compact table
 add_library(tunebench_warnings INTERFACE)
 target_compile_options(tunebench_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
+# The Python module links the static libraries into a shared object: they are built as
+# position-independent code (no -mfma or -ffast-math anywhere, so the bits do not change).
+if(TUNEBENCH_BUILD_PYTHON)
+  # Debian's NumPy, SciPy and Optuna live under /usr/bin/python3, which a pyenv python3 on PATH
+  # does not see: build for that interpreter when it is there.
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG)
+  if(pybind11_FOUND)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  else()
+    message(STATUS "tunebench: pybind11 not found, the Python module is not built (scripts/bootstrap.sh installs it)")
+  endif()
+endif()
+
 add_subdirectory(lib)
 add_subdirectory(tuners)
 add_subdirectory(experiments)
+if(TUNEBENCH_BUILD_PYTHON AND pybind11_FOUND)
+  add_subdirectory(python)
+endif()
 if(TUNEBENCH_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
