@@ -380,7 +380,8 @@ check "sweep --threads -1: readable" grep -q "must be an integer in \[0, 4096\]"
 for s in "1/2x" "1.5/3" "" "3/3" "-1/2"; do
   "$BIN" sweep "$WORK/study.toml" --dry-run --shard "$s" > /dev/null 2> "$WORK/err.txt"
   check "--shard '$s': exit 2" test $? -eq 2
-  check "--shard '$s': named" grep -q -- "--shard = \"$s\" is invalid" "$WORK/err.txt"
+  if [ -z "$s" ]; then want="--shard: an empty value is invalid"; else want="--shard = \"$s\" is invalid"; fi
+  check "--shard '$s': named" grep -q -- "$want" "$WORK/err.txt"
 done
 SLURM_ARRAY_TASK_ID=abc SLURM_ARRAY_TASK_COUNT=3 "$BIN" sweep "$WORK/study.toml" --dry-run > /dev/null 2> "$WORK/err.txt"
 check "SLURM_ARRAY_TASK_ID=abc: exit 2, not shard 0" test $? -eq 2

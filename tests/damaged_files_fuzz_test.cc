@@ -231,7 +231,7 @@ TEST(DamagedFilesFuzzTest, TheTruthCacheIsRefusedOrGivesTheTrueOptimum) {
   const fs::path file = dir / (truth.key + ".json");
   const std::string original = Read(file);
   Mutator mutator(7);
-  for (int i = 0; i < 14; ++i) {
+  for (int i = 0; i < 20; ++i) {
     const Mutation m = mutator.Next(original);
     SCOPED_TRACE(m.name);
     Write(file, m.text);

@@ -206,3 +206,47 @@ TEST(FuzzParsers, StudyMutantsAreAcceptedOrRejectedCleanly) {
 
 }  // namespace
 }  // namespace tunebench
+
+namespace tunebench {
+namespace {
+
+// Hostile mutants (issue 23): a corpus file with one line's key, a table header or a value
+// nested deep (up to 50 000 levels, well under the 1 MiB limit), or a value of 900 KB. Each must
+// be rejected as bad input with a message of bounded size — never a stack overflow.
+TEST(FuzzParsers, DeepAndHugeMutantsAreRejectedWithShortMessages) {
+  const std::vector<std::string> corpus = {ToToml(Config{})};
+  std::mt19937_64 rng(kFuzzSeed ^ 0x23);
+  auto pick = [&](std::size_t n) { return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng); };
+  auto repeat = [](const std::string& s, std::size_t n) {
+    std::string out;
+    out.reserve(s.size() * n);
+    for (std::size_t i = 0; i < n; ++i) out += s;
+    return out;
+  };
+  for (int run = 0; run < 60; ++run) {
+    const std::size_t depth = run % 3 == 0 ? 65 + pick(100) : 1000 + pick(49000);
+    std::string hostile;
+    switch (pick(6)) {
+      case 0: hostile = repeat("a.", depth) + "a = 1"; break;
+      case 1: hostile = "[" + repeat("a.", depth) + "a]"; break;
+      case 2: hostile = "[scenario]\n" + repeat("k.", depth) + "k = 1"; break;
+      case 3: hostile = "x = " + repeat("[", depth) + repeat("]", depth); break;
+      case 4: hostile = "x = " + repeat("{a = ", depth) + "1" + repeat("}", depth); break;
+      default: hostile = "tuner.kind = \"" + std::string(900000, 'x') + "\""; break;
+    }
+    std::string text = corpus[0];
+    text.insert(pick(2) == 0 ? 0 : text.size(), hostile + "\n");
+    std::string error;
+    try {
+      ParseConfig(text, "hostile.toml");
+      error = "(accepted)";
+    } catch (const ConfigError& e) {
+      error = e.what();
+    }
+    EXPECT_NE(error, "(accepted)") << "mutant " << run;
+    EXPECT_LT(error.size(), 2000u) << "mutant " << run << ": " << error.substr(0, 300);
+  }
+}
+
+}  // namespace
+}  // namespace tunebench

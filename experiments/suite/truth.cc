@@ -14,6 +14,7 @@
 
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
+#include "experiments/setup/threads.h"
 #include "lib/core/random.h"
 #include "tuners/batch.h"
 #include "tuners/nlopt/nlopt_tuner.h"
@@ -305,6 +306,7 @@ std::string TruthKey(const Config& config) {
 
 GroundTruth ComputeGroundTruth(const StudySetup& setup, int threads,
                                const ProgressCallback& progress, Landscape* landscape) {
+  threads = CapThreads(threads);  // experiments/setup/threads.h: never more than the cores
   GroundTruth truth;
   if (setup.gains.size() == 2 && setup.gains.box.all_log()) {
     const int points = setup.config.compare.grid_points;
@@ -358,6 +360,7 @@ GroundTruth CachedGroundTruth(const Config& config, const std::string& cache_dir
 Landscape CachedLandscape(const StudySetup& setup, int points, const std::string& cache_dir,
                           int threads, bool refresh, std::string* note,
                           const ProgressCallback& progress, bool* from_cache) {
+  threads = CapThreads(threads);
   Config clean = NoiseFree(setup.config);
   clean.compare.grid_points = points;
   const std::string key = TruthKey(clean);

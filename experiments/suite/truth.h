@@ -9,7 +9,12 @@
 //
 // The cache file is <cache_dir>/<key>.json, key = a hash of the problem's effective values
 // (scenario, simulation, controller, gain space, λ) and of the procedure's version; a file that
-// does not validate is reported and recomputed, never trusted. For a two-gain problem the file
+// does not validate is reported and recomputed, never trusted. Validating a truth means: the
+// JSON parses, key and version match, its gain names are the instance's, ρ* is a finite point of
+// the box, and J(ρ*) rerun on this build gives J*'s bits (a forged J* or ρ* is recomputed). The
+// file is read with ReadRegularFile: a FIFO, device, folder or link in its place, or a file over
+// the size a landscape of compare.grid_points can need, is a DamagedFileError naming it (exit 3;
+// it cannot be replaced safely), never a hang. For a two-gain problem the file
 // also holds the whole landscape (grid, parts of J, polish), which `reproduce` reads back
 // (CachedLandscape) instead of recomputing it; a landscape is only trusted after two of its
 // experiments have been rerun and give the same bits, so a changed simulation is noticed.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <optional>
@@ -905,7 +906,15 @@ bool RerunAndCompare(const std::string& run_dir, std::string* report) {
     return false;
   }
   const Config config = LoadConfig((dir / "config.toml").string());
-  std::string tmp_name = (fs::temp_directory_path() / "tunebench-rerun-XXXXXX").string();
+  std::error_code tmp_error;
+  const fs::path tmp_root = fs::temp_directory_path(tmp_error);
+  if (tmp_error) {
+    const char* tmpdir = std::getenv("TMPDIR");
+    throw ConfigError(fmt::format(
+        "rerun: no folder for temporary files: TMPDIR = '{}' ({}); expected a writable folder, or "
+        "TMPDIR unset", tmpdir != nullptr ? ShortenForMessage(tmpdir) : std::string(), tmp_error.message()));
+  }
+  std::string tmp_name = (tmp_root / "tunebench-rerun-XXXXXX").string();
   if (::mkdtemp(tmp_name.data()) == nullptr) {
     throw std::runtime_error(fmt::format("rerun: cannot create a temporary folder '{}': {}", tmp_name,
                                          std::strerror(errno)));
