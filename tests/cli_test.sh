@@ -511,6 +511,26 @@ check "simulate --kp '': exit 2" test $? -eq 2
 check "an empty value is named" grep -q "empty value" "$WORK/err.txt"
 "$BIN" tune --controller "" --out "$WORK/empty" > /dev/null 2>&1
 check "tune --controller '': exit 2" test $? -eq 2
+# SIGTERM mid-sweep: no temporary is left, and the sweep resumes to a complete, mergeable folder.
+cat > "$WORK/killstudy.toml" <<'TOML'
+name = "kill"
+repetitions = 6
+[config.tuner]
+kind = "random"
+budget = 30
+TOML
+"$BIN" sweep "$WORK/killstudy.toml" --threads 1 --out "$WORK/swkill" > /dev/null 2>&1 &
+killpid=$!
+sleep 0.5
+kill -TERM "$killpid" 2> /dev/null
+wait "$killpid"
+killrc=$?
+check "SIGTERM: the sweep ends by the signal (or had finished)" test "$killrc" -eq 143 -o "$killrc" -eq 0
+check "SIGTERM: no temporary file left" test -z "$(find "$WORK/swkill" -name '*.tmp.*' 2> /dev/null)"
+"$BIN" sweep "$WORK/killstudy.toml" --out "$WORK/swkill" > "$WORK/kill.txt" 2>&1
+check "SIGTERM: the sweep resumes" grep -q "0 failed" "$WORK/kill.txt"
+"$BIN" merge "$WORK/swkill" > /dev/null 2>&1
+check "SIGTERM: the resumed folder merges" test $? -eq 0
 python3 -c 'print("[tuner]\nkind = \"" + "x" * 900000 + "\"")' > "$WORK/huge.toml"
 "$BIN" simulate --config "$WORK/huge.toml" > /dev/null 2> "$WORK/err.txt"
 check "a 900 KB value: exit 2" test $? -eq 2
