@@ -86,6 +86,12 @@ if(TUNEBENCH_BUILD_TESTS)
   # jupyter-nbconvert.
   add_test(NAME notebook
            COMMAND bash ${PROJECT_SOURCE_DIR}/tests/notebook_test.sh $<TARGET_FILE:tunebench>)
+  # Bring your own tuner: examples/ (SciPy, Optuna) through the Python module and the protocol,
+  # graded in one compare beside native tuners; skipped (77) without the module or the packages.
+  add_test(NAME external_tuners
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/external_tuners_test.sh $<TARGET_FILE:tunebench>
+                   ${PROJECT_BINARY_DIR}/python)
+  set_tests_properties(external_tuners PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
   # plotting.save_all: parallel figures are the serial bytes; reuse only while nothing changed.
   add_test(NAME figures COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/figures_test.py)
   set_tests_properties(figures PROPERTIES SKIP_RETURN_CODE 77)
