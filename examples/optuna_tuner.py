@@ -2,7 +2,7 @@
 """Optuna's TPE sampler as a tunebench tuner: one suite instance, ask/tell, seeded from the run.
 
     PYTHONPATH=build/python /usr/bin/python3 examples/optuna_tuner.py --problem paper --instance 1 --out records
-    build/tunebench compare --problems paper --instances 1 --repetitions 1 --external records
+    build/tunebench compare --suite default --problems paper --instances 1 --external records
 
 TPE samples each gain log-uniformly where the native tuners search log gains; the sampler's seed
 is the run's (run.seed), so the run is reproducible.

@@ -3,7 +3,7 @@
 (scipy.optimize.direct), each tuning one suite instance through the tunebench module.
 
     PYTHONPATH=build/python /usr/bin/python3 examples/scipy_tuner.py --problem paper --instance 1 --out records
-    build/tunebench compare --problems paper --instances 1 --repetitions 1 --external records
+    build/tunebench compare --suite default --problems paper --instances 1 --external records
 
 Both search the log gains (as the native tuners do), map them to gains with the instance's own
 from_search (the same exp bits as a native tuner), and stop when the budget is spent.
