@@ -152,6 +152,24 @@ done
   --truth-dir "$WORK/truth" --merge "$WORK/shard0,$WORK/shard1" > /dev/null 2> "$WORK/err.txt"
 check "compare --merge with a shard missing: exit 2" test $? -eq 2
 check "compare --merge names the missing run" grep -q "is in 0 of the shard folders" "$WORK/err.txt"
+# Forged shards (issue 23): each forgery is refused as a damaged file (exit 3) naming it.
+for forgery in 'r["experiments"] = -5' 'r["recommended"] = []' 'r["diverged"] = -7' \
+               'r["recommended_clean"][-1] = 1e-9' 'r["best_clean"][-1] = 1e6'; do
+  rm -rf "$WORK/forged" && cp -r "$WORK/shard0" "$WORK/forged"
+  /usr/bin/python3 - "$WORK/forged/shard_runs.json" "$forgery" <<'PY'
+import json, sys
+path, forgery = sys.argv[1], sys.argv[2]
+j = json.load(open(path))
+r = next(r for r in j["runs"] if r["experiments"] >= 2)
+exec(forgery)
+json.dump(j, open(path, "w"))
+PY
+  "$BIN" compare --config "$WORK/suite.toml" --problems paper,paper-noise-low --instances 1-2 \
+    --tuners random,nlopt-ln_bobyqa --repetitions 2 --budget 6 --no-figures --out "$WORK/merged3" \
+    --truth-dir "$WORK/truth" --merge "$WORK/forged,$WORK/shard1,$WORK/shard2" > /dev/null 2> "$WORK/err.txt"
+  check "compare --merge of a forged shard ($forgery): exit 3" test $? -eq 3
+  check "compare --merge names the forged shard" grep -q "forged/shard_runs.json" "$WORK/err.txt"
+done
 "$BIN" compare --problems papr --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown problem: exit 2" test $? -eq 2
 check "unknown problem named with the known ones" grep -q "problem 'papr' is unknown: expected one of paper" "$WORK/err.txt"

@@ -15,6 +15,7 @@
 #include "experiments/config/config.h"
 #include "experiments/external/protocol.h"
 #include "experiments/external/session.h"
+#include "experiments/io/atomic_file.h"
 #include "experiments/io/gzip.h"
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/studies/run_records.h"
@@ -250,9 +251,10 @@ TEST(ExternalTest, ForgedOrStaleRecordsAreRefusedNamingTheFile) {
     try {
       RunCompareStudy(native.config, o);
       ADD_FAILURE() << "a record forged for '" << says << "' was graded";
-    } catch (const ConfigError& e) {
+    } catch (const DamagedFileError& e) {  // exit 3, the file named
       const std::string what = e.what();
       EXPECT_NE(what.find(says), std::string::npos) << what;
+      EXPECT_NE(what.find("mine.run.json"), std::string::npos) << what;
       EXPECT_NE(what.find("compare --external"), std::string::npos) << what;
     }
   }
@@ -287,7 +289,7 @@ TEST(ExternalTest, ArchivesRoundTripWithoutRows) {
     bytes.assign(std::istreambuf_iterator<char>(in), {});
   }
   std::ofstream(dir / "archive" / "random.runs.jsonl.gz", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
-  EXPECT_THROW(RunCompareStudy(native.config, o), ConfigError);
+  EXPECT_THROW(RunCompareStudy(native.config, o), DamagedFileError);
   fs::remove_all(dir);
 }
 

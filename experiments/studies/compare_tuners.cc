@@ -255,6 +255,7 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
   }
   for (const std::string& dir : options.merge_dirs) {
     const fs::path file = fs::path(dir) / "shard_runs.json";
+    std::vector<std::size_t> mine;  // the runs of this file
     try {
       const nlohmann::json j = nlohmann::json::parse(ReadRegularFile(file, static_cast<std::size_t>(limit), "shard file"));
       if (!j.is_object() || !j.at("jobs").is_number_unsigned() || j.at("jobs").get<std::size_t>() != list.jobs.size()) {
@@ -276,9 +277,14 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
                                                inst.problem, inst.instance, job.r, e.what()));
         }
         ++seen[i];
+        mine.push_back(i);
       }
+      std::vector<CompareRun> runs;
+      for (std::size_t i : mine) runs.push_back(result->runs[i]);
+      VerifyRuns(runs, *result, "its graded points");
     } catch (const std::exception& e) {
-      throw ConfigError(fmt::format("compare --merge: cannot use '{}': {}", file.string(), e.what()));
+      // A damaged or forged shard is a damaged file (exit 3), not bad flags.
+      throw DamagedFileError(fmt::format("compare --merge: cannot use '{}': {}", file.string(), e.what()));
     }
   }
   for (std::size_t i = 0; i < seen.size(); ++i) {
@@ -289,7 +295,6 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
                                     result->instances[list.jobs[i].instance].instance, list.jobs[i].r, seen[i]));
     }
   }
-  VerifyRuns(result->runs, *result, "compare --merge");
 }
 
 // Points below J* − precision: reported (the reference is never lowered by a study).

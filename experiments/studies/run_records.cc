@@ -195,7 +195,7 @@ void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result
   for (std::size_t i = 0; i < runs.size(); ++i) {
     if (errors[i].empty()) continue;
     const CompareInstance& inst = result.instances[runs[i].instance];
-    throw ConfigError(fmt::format("{}: the run of {} on {} instance {}, repetition {}: {}", what, runs[i].tuner,
+    throw DamagedFileError(fmt::format("{}: the run of {} on {} instance {}, repetition {}: {}", what, runs[i].tuner,
                                   inst.problem, inst.instance, runs[i].repetition, errors[i]));
   }
 }
@@ -218,6 +218,7 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
         const std::string text = gz ? Gunzip(ReadRegularFile(file, static_cast<std::size_t>(limit), "run archive"),
                                              static_cast<std::size_t>(limit))
                                     : ReadRegularFile(file, static_cast<std::size_t>(limit), "run record");
+        std::vector<CompareRun> mine_runs;  // this file's, verified before they join the study
         std::istringstream in(text);
         std::string line;
         int number = 0;
@@ -244,13 +245,16 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
                                          mine[static_cast<std::size_t>(r.repetition)]);
             run.external = true;
             if (std::find(names.begin(), names.end(), run.tuner) == names.end()) names.push_back(run.tuner);
-            runs.push_back(std::move(run));
+            mine_runs.push_back(std::move(run));
           } catch (const std::exception& e) {
             throw std::runtime_error(where + e.what());
           }
         }
+        VerifyRuns(mine_runs, *result, "its graded points");
+        for (CompareRun& run : mine_runs) runs.push_back(std::move(run));
       } catch (const std::exception& e) {
-        throw ConfigError(fmt::format("{}: cannot use '{}': {}", source, file.string(), e.what()));
+        // A record that cannot be graded is a damaged (or foreign) file: exit 3, named.
+        throw DamagedFileError(fmt::format("{}: cannot use '{}': {}", source, file.string(), e.what()));
       }
     }
   }
@@ -262,7 +266,6 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
     return std::tie(a.instance, a.tuner, a.repetition) < std::tie(b.instance, b.tuner, b.repetition);
   });
   std::sort(names.begin(), names.end());
-  VerifyRuns(runs, *result, source);
   for (const std::string& name : names) result->tuners.push_back(name);
   for (CompareRun& run : runs) result->runs.push_back(std::move(run));
 }

@@ -48,12 +48,14 @@ std::string RunArchiveFolder();
 std::string RunRecordFileName(const CompareInstance& inst, int repetition);
 
 // Re-simulates the graded points of every run marked (VerifyRunAgainstSimulation), on the
-// study's threads; ConfigError naming `what`, the run and the difference.
+// study's threads; DamagedFileError naming `what`, the run and the difference.
 void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result, const std::string& what);
 
 // Adds the runs of every record below `dirs` to the study (their tuners after the native ones),
 // each verified; `starts` holds the study's starts per instance (repetitions beyond them are
-// drawn). `source` names the flag in messages ("compare --external", "the archive").
+// drawn). `source` names the flag in messages ("compare --external", "the archive"). A record
+// that cannot be graded throws DamagedFileError naming the file (exit 3); no record at all,
+// ConfigError.
 void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& source,
                      std::uint64_t compare_seed, std::vector<std::vector<RunStart>> starts,
                      CompareResult* result);
