@@ -519,6 +519,9 @@ check "reproduce with tuner.budget = 4: exit 1 (no crash on 100000 threads)" tes
 check "reproduce: --threads capped at the cores" grep -q "more than the" "$WORK/err.txt"
 check "reproduce: the reason on stderr" grep -q "stopped after" "$WORK/err.txt"
 check "reproduce: REPORT.md says it failed" grep -q "FAILED" "$WORK/rnan/REPORT.md"
+"$BIN" landscape --threads 100000 --points 4 --out "$WORK/land100k" > /dev/null 2> "$WORK/err.txt"
+check "landscape --threads 100000: exit 0 (capped, no crash)" test $? -eq 0
+check "landscape: --threads capped at the cores" grep -q "more than the" "$WORK/err.txt"
 for h in 1e-300 1; do
   "$BIN" gradient --h "$h" > /dev/null 2> "$WORK/err.txt"
   check "gradient --h $h: exit 2" test $? -eq 2

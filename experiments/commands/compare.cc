@@ -15,6 +15,7 @@
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/studies/run_records.h"
 #include "experiments/setup/setup.h"
+#include "experiments/setup/threads.h"
 #include "experiments/suite/landscape.h"
 #include "experiments/suite/problems.h"
 #include "experiments/suite/reference.h"
@@ -332,7 +333,7 @@ void RegisterTruthCommand(CLI::App& app, int* exit_code) {
     const BenchmarkProblem& p = FindProblem(*problem);
     const Config config = InstanceConfig(p, *instance);
     std::string note;
-    const GroundTruth t = CachedGroundTruth(config, *dir, *threads, *refresh, &note);
+    const GroundTruth t = CachedGroundTruth(config, *dir, ResolveThreads(*threads, "truth"), *refresh, &note);
     if (!note.empty()) std::cout << note << "\n";
     std::vector<std::string> gains;
     for (std::size_t i = 0; i < t.names.size(); ++i) {
@@ -364,7 +365,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
     CheckOutputDir(*out, {"landscape.csv", "landscape.json", "config.toml"});
     const StudySetup setup = BuildSetup(config);
     const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
-                                            setup.gains.box, *points, *threads,
+                                            setup.gains.box, *points, ResolveThreads(*threads, "landscape"),
                                             TerminalProgress("landscape"));
     const std::filesystem::path dir = *out;
     WriteFileAtomically(dir / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
