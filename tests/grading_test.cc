@@ -124,7 +124,7 @@ TEST(CocoGradingTest, SimulatedRestartsContinueRunsThatStoppedEarly) {
 // ------------------------------------------------------------- the shipped reference
 
 // Base problems whose instances are graded on a local campaign (no shipped entry yet).
-const std::set<std::string> kShippedWithoutReference = {"puma560-joints"};
+const std::set<std::string> kShippedWithoutReference = {};
 
 TEST(ReferenceTest, EveryShippedEntryValidatesAndCoversTheSuite) {
   ASSERT_FALSE(ShippedReferences().empty()) << "no shipped reference";
@@ -245,7 +245,7 @@ TEST(GradingTest, ARunThatBeatsTheReferenceIsReportedNotFolded) {
   std::getline(in, row);
   EXPECT_THAT(row, HasSubstr("paper,1,nlopt-ln_bobyqa,0,"));
   UseShippedReference();
-  EXPECT_EQ(ShippedReferenceVersion(), "v4");
+  EXPECT_EQ(ShippedReferenceVersion(), "v5");
   fs::remove_all(dir);
 }
 
