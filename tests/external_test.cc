@@ -19,6 +19,7 @@
 #include "experiments/io/gzip.h"
 #include "experiments/studies/compare_tuners.h"
 #include "experiments/studies/run_records.h"
+#include "experiments/suite/problems.h"
 #include "lib/core/random.h"
 
 namespace tunebench {
@@ -302,6 +303,56 @@ TEST(ExternalTest, GzipRoundTripsAndBoundsWhatItInflates) {
   EXPECT_EQ(Gzip(text), z);  // deterministic
   EXPECT_THROW(Gunzip(z, text.size() - 1), std::runtime_error);
   EXPECT_THROW(Gunzip("not gzip", 100), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace tunebench
+
+namespace tunebench {
+namespace {
+
+// The shipped archive (archive/, made by `compare --write-archive`) holds this build's runs: the
+// runs of two native tuners on paper instance 1, rerun now, are the archived ones bit for bit,
+// and an outside record is graded against the archive beside every archived tuner.
+TEST(ArchiveTest, TheShippedArchiveHoldsThisBuildsRuns) {
+  if (!fs::is_directory(RunArchiveFolder())) GTEST_SKIP() << "no archive at " << RunArchiveFolder();
+  const fs::path dir = TempDir("shipped-archive");
+  Config config;
+  const SuiteSelection suite = FindSuite("default");
+  config.compare.repetitions = suite.repetitions;
+  config.compare.budget = suite.budget;
+  config.compare.tuners = {"random", "nlopt-ln_bobyqa"};
+  CompareOptions o;
+  o.out_dir = (dir / "out").string();
+  o.truth_dir = (dir / "truth").string();
+  o.threads = 2;
+  o.figures = false;
+  o.problems = {"paper"};
+  o.instances = {1};
+  o.budget_per_gain = suite.budget_per_gain;
+  const CompareResult native = RunCompareStudy(config, o);
+
+  EvaluationSession mine(Options("paper", 0, "mine"));
+  mine.Evaluate(mine.info().rho0);
+  mine.WriteRecord((dir / "records").string());
+  CompareOptions a = o;
+  a.recorded_only = true;
+  a.external_dirs = {RunArchiveFolder(), (dir / "records").string()};
+  const CompareResult archived = RunCompareStudy(config, a);
+  EXPECT_GE(archived.tuners.size(), 10u);
+  EXPECT_NE(std::find(archived.tuners.begin(), archived.tuners.end(), "mine"), archived.tuners.end());
+  int matched = 0;
+  for (const CompareRun& n : native.runs) {
+    for (const CompareRun& r : archived.runs) {
+      if (r.tuner != n.tuner || r.repetition != n.repetition) continue;
+      EXPECT_EQ(r.recommended_clean, n.recommended_clean) << n.tuner << " " << n.repetition;
+      EXPECT_EQ(r.best_clean, n.best_clean) << n.tuner << " " << n.repetition;
+      EXPECT_EQ(r.recommended, n.recommended) << n.tuner;
+      ++matched;
+    }
+  }
+  EXPECT_EQ(matched, 4);
+  fs::remove_all(dir);
 }
 
 }  // namespace

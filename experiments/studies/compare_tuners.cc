@@ -671,7 +671,11 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
     RunJobs(jobs, options, &result);
   }
   if (!options.external_dirs.empty() && options.num_shards == 1) {
+    const std::size_t native = result.tuners.size(), runs = result.runs.size();
     AddRecordedRuns(options.external_dirs, "compare --external", config.compare.seed, jobs.starts, &result);
+    std::cout << fmt::format("  + {} recorded tuners ({} runs from {}): {}\n", result.tuners.size() - native,
+                             result.runs.size() - runs, fmt::join(options.external_dirs, ", "),
+                             fmt::join(result.tuners.begin() + static_cast<std::ptrdiff_t>(native), result.tuners.end(), ", "));
   }
   if (options.num_shards > 1) {  // one shard's runs: written raw, graded when merged
     result.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
