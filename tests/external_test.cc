@@ -337,7 +337,8 @@ TEST(ArchiveTest, TheShippedArchiveHoldsThisBuildsRuns) {
   mine.WriteRecord((dir / "records").string());
   CompareOptions a = o;
   a.recorded_only = true;
-  a.external_dirs = {RunArchiveFolder(), (dir / "records").string()};
+  a.archive_dirs = {RunArchiveFolder()};
+  a.external_dirs = {(dir / "records").string()};
   const CompareResult archived = RunCompareStudy(config, a);
   EXPECT_GE(archived.tuners.size(), 10u);
   EXPECT_NE(std::find(archived.tuners.begin(), archived.tuners.end(), "mine"), archived.tuners.end());

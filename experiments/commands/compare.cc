@@ -146,7 +146,7 @@ void ResolveCompareOptions(CompareFlags* flags) {
     if (!options.merge_dirs.empty() || options.num_shards > 1) {
       throw ConfigError("--against-archive goes apart from --shard and --merge: nothing native is run");
     }
-    options.external_dirs.push_back(RunArchiveFolder());
+    options.archive_dirs.push_back(RunArchiveFolder());
     options.recorded_only = true;
   }
   if (!options.external_dirs.empty() && options.num_shards > 1) {

@@ -670,6 +670,15 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
   } else {
     RunJobs(jobs, options, &result);
   }
+  if (!options.archive_dirs.empty()) {
+    const std::size_t runs = result.runs.size();
+    AddRecordedRuns(options.archive_dirs, "the archive", config.compare.seed, jobs.starts, &result, true);
+    std::cout << fmt::format("  + {} archived runs of {} tuners (from {})\n", result.runs.size() - runs,
+                             result.tuners.size(), fmt::join(options.archive_dirs, ", "));
+    if (result.runs.size() == runs) {
+      throw ConfigError(fmt::format("the archive ({}) holds no run of this study's instances", fmt::join(options.archive_dirs, ", ")));
+    }
+  }
   if (!options.external_dirs.empty() && options.num_shards == 1) {
     const std::size_t native = result.tuners.size(), runs = result.runs.size();
     AddRecordedRuns(options.external_dirs, "compare --external", config.compare.seed, jobs.starts, &result);

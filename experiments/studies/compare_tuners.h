@@ -50,6 +50,9 @@ struct CompareOptions {
   // runs; with `recorded_only`, no native tuner runs (the records are the whole study).
   std::vector<std::string> external_dirs;
   bool recorded_only = false;
+  // The shipped archive's folders (compare --against-archive): records of the study's instances
+  // are graded, the archive's other instances passed over.
+  std::vector<std::string> archive_dirs;
   std::string archive_out;  // non-empty: the native runs also go here as an archive
 };
 

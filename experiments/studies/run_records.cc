@@ -49,6 +49,13 @@ std::size_t FindInstance(const CompareResult& result, const std::string& problem
                                        problem, instance, problem, instance));
 }
 
+bool HoldsInstance(const CompareResult& result, const nlohmann::json& problem, const nlohmann::json& instance) {
+  for (const CompareInstance& inst : result.instances) {
+    if (problem == inst.problem && instance == inst.instance) return true;
+  }
+  return false;
+}
+
 Record ParseRecord(const nlohmann::json& j, const CompareResult& result) {
   if (!j.is_object()) throw std::runtime_error("a record is not a JSON object");
   if (j.value("format", "") != "tunebench-run-record") throw std::runtime_error("'format' is not \"tunebench-run-record\"");
@@ -157,7 +164,7 @@ std::string RunRecordLine(const CompareRun& run, const CompareInstance& inst, bo
                       {"noise_sigma", inst.noise_sigma},
                       {"instance_key", InstanceKey(inst.setup->config)},
                       {"reference_version", ShippedReferenceVersion()},
-                      {"tunebench", BuildInfo().value("version", "")},
+                      {"tunebench", BuildInfo().value("tunebench_version", "")},
                       {"run", RunToJson(run, inst, with_rows)}};
   return j.dump() + "\n";
 }
@@ -201,7 +208,7 @@ void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result
 }
 
 void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& source, std::uint64_t compare_seed,
-                     std::vector<std::vector<RunStart>> starts, CompareResult* result) {
+                     std::vector<std::vector<RunStart>> starts, CompareResult* result, bool other_instances_skipped) {
   const std::set<std::string> native(result->tuners.begin(), result->tuners.end());
   std::map<std::string, std::string> seen;  // "tuner|instance|repetition" → file
   std::vector<CompareRun> runs;
@@ -228,7 +235,12 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
           if (lines && line.empty()) continue;
           const std::string where = lines ? fmt::format("line {}: ", number) : "";
           try {
-            const Record r = ParseRecord(nlohmann::json::parse(line), *result);
+            const nlohmann::json j = nlohmann::json::parse(line);
+            if (other_instances_skipped && j.is_object() && j.contains("problem") && j.contains("instance") &&
+                !HoldsInstance(*result, j.at("problem"), j.at("instance"))) {
+              continue;  // the archive's other instances
+            }
+            const Record r = ParseRecord(j, *result);
             if (native.count(r.tuner)) {
               throw std::runtime_error(fmt::format("its tuner '{}' is also run natively in this study", r.tuner));
             }
@@ -258,7 +270,7 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
       }
     }
   }
-  if (runs.empty()) {
+  if (runs.empty() && !other_instances_skipped) {
     throw ConfigError(fmt::format("{}: no run record (*.run.json, *.runs.jsonl) below {}", source, fmt::join(dirs, ", ")));
   }
   // A fixed order whatever the files' layout: instance, tuner, repetition.

@@ -56,8 +56,10 @@ void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result
 // drawn). `source` names the flag in messages ("compare --external", "the archive"). A record
 // that cannot be graded throws DamagedFileError naming the file (exit 3); no record at all,
 // ConfigError.
+// With `other_instances_skipped` (an archive, which holds a whole suite), records of instances
+// the study does not hold are passed over instead of refused.
 void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& source,
                      std::uint64_t compare_seed, std::vector<std::vector<RunStart>> starts,
-                     CompareResult* result);
+                     CompareResult* result, bool other_instances_skipped = false);
 
 }  // namespace tunebench
