@@ -170,6 +170,17 @@ PY
   check "compare --merge of a forged shard ($forgery): exit 3" test $? -eq 3
   check "compare --merge names the forged shard" grep -q "forged/shard_runs.json" "$WORK/err.txt"
 done
+# Two compares into one folder: the second is refused while the first holds the folder's lock.
+mkdir -p "$WORK/locked/.locks"
+flock "$WORK/locked/.locks/compare.lock" sleep 20 &
+holder=$!
+sleep 0.5
+"$BIN" compare --problems paper --tuners random --repetitions 1 --budget 3 --no-figures \
+  --truth-dir "$WORK/truth" --out "$WORK/locked" > /dev/null 2> "$WORK/err.txt"
+check "a second compare into a locked folder: exit 2" test $? -eq 2
+check "the locked folder is named" grep -q "compare folder '$WORK/locked' is in use" "$WORK/err.txt"
+check "the locked compare wrote nothing" test ! -e "$WORK/locked/SUMMARY.md"
+kill $holder 2> /dev/null; wait $holder 2> /dev/null
 "$BIN" compare --problems papr --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown problem: exit 2" test $? -eq 2
 check "unknown problem named with the known ones" grep -q "problem 'papr' is unknown: expected one of paper" "$WORK/err.txt"

@@ -27,6 +27,8 @@ namespace tunebench {
 
 namespace {
 
+namespace fs = std::filesystem;
+
 // "K/N" with integers 0 <= K < N <= 100000, nothing else.
 void ParseComparisonShard(const std::string& text, int* shard, int* num_shards) {
   const auto slash = text.find('/');
@@ -54,6 +56,7 @@ struct CompareFlags {
   std::string reference;  // a reference file instead of the shipped one
   std::string shard;      // "K/N"
   bool against_archive = false;
+  bool wait = false;  // for another compare into the same folder
 };
 
 void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
@@ -101,6 +104,7 @@ void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
   cmd->add_option("--write-archive", options.archive_out,
                   "also write every native run as a compact run record, one gzipped file per tuner, into this "
                   "folder (how the shipped archive is made)");
+  cmd->add_flag("--wait", flags->wait, "when another compare writes into --out, wait for it instead of stopping");
   cmd->add_flag("!--no-figures", options.figures, "write the CSVs and summary only");
 }
 
@@ -164,6 +168,7 @@ int RunCompareCommand(CompareFlags* flags) {
   CheckOutputDir(flags->options.out_dir, {"runs.csv", "curves.csv", "reference.csv", "beaten_reference.csv", "fixed_budget.csv",
                                           "fixed_target.csv", "ecdf.csv", "ranking.csv", "config.toml",
                                           "SUMMARY.md", "manifest.json", "shard_runs.json", "experiments.csv.gz"});
+  flags->options.wait_for_lock = flags->wait;
   return RunCompare(config, flags->options);
 }
 

@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <unordered_map>
@@ -659,6 +660,7 @@ CompareResult RunCompareStudy(const Config& config, const CompareOptions& option
     }
   }
   if (!options.recorded_only) ChooseTuners(config, &result);  // every name and dimension checked before anything runs
+  if (options.on_validated) options.on_validated();
   std::cout << fmt::format("tunebench compare: {} tuners × {} problem instances ({} problems) × {} "
                            "repetitions × {} experiments\n",
                            result.tuners.size(), result.instances.size(), result.problems.size(),
@@ -707,7 +709,13 @@ static nlohmann::json ShardRunsJson(const CompareResult& result) {
 }
 
 int RunCompare(const Config& config, const CompareOptions& options) {
-  const CompareResult result = RunCompareStudy(config, options);
+  std::optional<FileLock> lock;
+  CompareOptions locked = options;
+  locked.on_validated = [&] {
+    lock.emplace(fs::path(options.out_dir) / ".locks" / "compare.lock", options.wait_for_lock,
+                 fmt::format("the compare folder '{}'", options.out_dir));
+  };
+  const CompareResult result = RunCompareStudy(config, locked);
   if (options.num_shards > 1) {
     nlohmann::json j = ShardRunsJson(result);
     j["shard"] = options.shard;

@@ -18,6 +18,7 @@
 // RunCompareStudy computes (a CompareResult); WriteCompareResults turns it into files.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -54,6 +55,10 @@ struct CompareOptions {
   // are graded, the archive's other instances passed over.
   std::vector<std::string> archive_dirs;
   std::string archive_out;  // non-empty: the native runs also go here as an archive
+  // RunCompare takes `out_dir`/.locks/compare.lock once every name is checked, before anything
+  // runs, so two compares never write one folder (the second stops, naming it, or waits).
+  bool wait_for_lock = false;
+  std::function<void()> on_validated;  // called by RunCompareStudy at that point (may be empty)
 };
 
 // One (problem, instance) of the study, with its set-up and reference.
