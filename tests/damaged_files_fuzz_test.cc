@@ -24,38 +24,19 @@
 #include "experiments/suite/truth.h"
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
+#include "tests/scratch_files.h"
 
 namespace tunebench {
 namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string name = (fs::temp_directory_path() / "tunebench-fuzz-XXXXXX").string();
-    if (::mkdtemp(name.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = name;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
+// Every scratch folder of this file is "fuzz"'s (tests/scratch_files.h).
+struct TempDir : scratch::TempDir {
+  TempDir() : scratch::TempDir("fuzz") {}
 };
-
-std::string Read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-void Write(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-}
+using scratch::Read;
+using scratch::Write;
 
 // One mutation of a file's text: its name (for failure messages) and the new text.
 struct Mutation {

@@ -46,6 +46,7 @@
 #include "experiments/sweep/sweep.h"
 #include "experiments/sweep/tuning_run.h"
 #include "lib/sim/experiment.h"
+#include "tests/scratch_files.h"
 
 namespace tunebench {
 namespace {
@@ -53,33 +54,12 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-// A fresh folder under the system's temporary folder, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    std::string name = (fs::temp_directory_path() / "tunebench-hardening-XXXXXX").string();
-    if (::mkdtemp(name.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = name;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
+// Every scratch folder of this file is "hardening"'s (tests/scratch_files.h).
+struct TempDir : scratch::TempDir {
+  TempDir() : scratch::TempDir("hardening") {}
 };
-
-std::string Read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-void Write(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-}
+using scratch::Read;
+using scratch::Write;
 bool IsFifo(const fs::path& p) {
   struct stat st {};
   return ::lstat(p.c_str(), &st) == 0 && S_ISFIFO(st.st_mode);

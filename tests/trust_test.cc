@@ -42,6 +42,7 @@
 #include "tuners/bo/bo_tuner.h"
 #include "tuners/ceres/ceres_tuner.h"
 #include "tuners/pagmo/pagmo_tuner.h"
+#include "tests/scratch_files.h"
 
 namespace tunebench {
 namespace {
@@ -50,32 +51,12 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string name = (fs::temp_directory_path() / "tunebench-trust-XXXXXX").string();
-    if (::mkdtemp(name.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = name;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
+// Every scratch folder of this file is "trust"'s (tests/scratch_files.h).
+struct TempDir : scratch::TempDir {
+  TempDir() : scratch::TempDir("trust") {}
 };
-
-std::string Read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-void Write(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-}
+using scratch::Read;
+using scratch::Write;
 
 template <class E, class F>
 std::string ErrorOf(F&& f) {

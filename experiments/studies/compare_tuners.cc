@@ -280,8 +280,8 @@ void ReadShards(const JobList& list, const CompareOptions& options, CompareResul
         ++seen[i];
         mine.push_back(i);
       }
-      std::vector<CompareRun> runs;
-      for (std::size_t i : mine) runs.push_back(result->runs[i]);
+      std::vector<const CompareRun*> runs;  // this file's runs, not copied
+      for (std::size_t i : mine) runs.push_back(&result->runs[i]);
       VerifyRuns(runs, *result, "its graded points");
     } catch (const std::exception& e) {
       // A damaged or forged shard is a damaged file (exit 3), not bad flags.

@@ -188,22 +188,22 @@ std::string RunRecordFileName(const CompareInstance& inst, int repetition) {
   return fmt::format("{}-i{}-r{}.run.json", inst.problem, inst.instance, repetition);
 }
 
-void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result, const std::string& what) {
+void VerifyRuns(const std::vector<const CompareRun*>& runs, const CompareResult& result, const std::string& what) {
   std::vector<std::string> errors(runs.size());
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(std::max(1, result.threads)));
   tbb::parallel_for(std::size_t{0}, runs.size(), [&](std::size_t i) {
     try {
-      VerifyRunAgainstSimulation(runs[i], result.instances[runs[i].instance]);
+      VerifyRunAgainstSimulation(*runs[i], result.instances[runs[i]->instance]);
     } catch (const std::exception& e) {
       errors[i] = e.what();
     }
   });
   for (std::size_t i = 0; i < runs.size(); ++i) {
     if (errors[i].empty()) continue;
-    const CompareInstance& inst = result.instances[runs[i].instance];
-    throw DamagedFileError(fmt::format("{}: the run of {} on {} instance {}, repetition {}: {}", what, runs[i].tuner,
-                                  inst.problem, inst.instance, runs[i].repetition, errors[i]));
+    const CompareInstance& inst = result.instances[runs[i]->instance];
+    throw DamagedFileError(fmt::format("{}: the run of {} on {} instance {}, repetition {}: {}", what, runs[i]->tuner,
+                                  inst.problem, inst.instance, runs[i]->repetition, errors[i]));
   }
 }
 
@@ -213,11 +213,14 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
   std::map<std::string, std::string> seen;  // "tuner|instance|repetition" → file
   std::vector<CompareRun> runs;
   std::vector<std::string> names;
+  std::uintmax_t record_limit = 0;  // the largest record a run of this study can make
+  for (const CompareInstance& inst : result->instances) {
+    record_limit = std::max(record_limit, MaxRunJsonBytes(inst.budget(), inst.dimension));
+  }
   for (const std::string& dir : dirs) {
     for (const fs::path& file : RecordFiles(dir, source)) {
       try {
-        std::uintmax_t limit = 0;
-        for (const CompareInstance& inst : result->instances) limit = std::max(limit, MaxRunJsonBytes(inst.budget(), inst.dimension));
+        std::uintmax_t limit = record_limit;
         const std::string name = file.filename().string();
         const bool gz = name.ends_with(".gz");
         const bool lines = gz || name.ends_with(".runs.jsonl");
@@ -262,7 +265,9 @@ void AddRecordedRuns(const std::vector<std::string>& dirs, const std::string& so
             throw std::runtime_error(where + e.what());
           }
         }
-        VerifyRuns(mine_runs, *result, "its graded points");
+        std::vector<const CompareRun*> graded;
+        for (const CompareRun& run : mine_runs) graded.push_back(&run);
+        VerifyRuns(graded, *result, "its graded points");
         for (CompareRun& run : mine_runs) runs.push_back(std::move(run));
       } catch (const std::exception& e) {
         // A record that cannot be graded is a damaged (or foreign) file: exit 3, named.

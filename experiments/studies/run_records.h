@@ -49,7 +49,7 @@ std::string RunRecordFileName(const CompareInstance& inst, int repetition);
 
 // Re-simulates the graded points of every run marked (VerifyRunAgainstSimulation), on the
 // study's threads; DamagedFileError naming `what`, the run and the difference.
-void VerifyRuns(const std::vector<CompareRun>& runs, const CompareResult& result, const std::string& what);
+void VerifyRuns(const std::vector<const CompareRun*>& runs, const CompareResult& result, const std::string& what);
 
 // Adds the runs of every record below `dirs` to the study (their tuners after the native ones),
 // each verified; `starts` holds the study's starts per instance (repetitions beyond them are
