@@ -21,6 +21,12 @@ except ImportError as e:  # no python3-matplotlib
     print(f"SKIPPED: {e}")
     sys.exit(77)
 
+NF = len(plotting.FORMATS)
+
+
+def names(base):
+    return sorted(f"{base}.{fmt}" for fmt in plotting.FORMATS)
+
 
 def line_figure(path):
     """A figure drawn from the numbers in a text file."""
@@ -66,13 +72,13 @@ class SaveAllTest(unittest.TestCase):
         os.mkdir(serial)
         self.run_quietly(self.jobs(serial), processes=1)
         written, _, _ = self.run_quietly(self.jobs(), processes=2)
-        self.assertEqual(len(written), 6)
+        self.assertEqual(len(written), 3 * NF)
         for i in range(3):
             for fmt in plotting.FORMATS:
                 self.assertEqual(self.read(f"fig{i}.{fmt}"), self.read(f"fig{i}.{fmt}", serial))
 
     def test_unchanged_figures_are_reused_and_changed_ones_redrawn(self):
-        self.assertEqual(len(self.run_quietly(self.jobs())[0]), 6)
+        self.assertEqual(len(self.run_quietly(self.jobs())[0]), 3 * NF)
         written, out, _ = self.run_quietly(self.jobs())
         self.assertEqual(written, [])
         self.assertIn("3 unchanged", out)
@@ -80,18 +86,18 @@ class SaveAllTest(unittest.TestCase):
         with open(self.inputs[1], "a") as f:
             f.write(" 9")
         written, _, _ = self.run_quietly(self.jobs())
-        self.assertEqual(sorted(os.path.basename(p) for p in written), ["fig1.pdf", "fig1.png"])
+        self.assertEqual(sorted(os.path.basename(p) for p in written), names("fig1"))
         # A figure file removed or altered: drawn again.
         os.remove(os.path.join(self.folder, "fig0.png"))
         with open(os.path.join(self.folder, "fig2.pdf"), "ab") as f:
             f.write(b"edited")
         written, _, _ = self.run_quietly(self.jobs())
         self.assertEqual(sorted(os.path.basename(p) for p in written),
-                         ["fig0.pdf", "fig0.png", "fig2.pdf", "fig2.png"])
+                         names("fig0") + names("fig2"))
         # TUNEBENCH_REDRAW=1 draws everything.
         os.environ["TUNEBENCH_REDRAW"] = "1"
         try:
-            self.assertEqual(len(self.run_quietly(self.jobs())[0]), 6)
+            self.assertEqual(len(self.run_quietly(self.jobs())[0]), 3 * NF)
         finally:
             del os.environ["TUNEBENCH_REDRAW"]
 
@@ -103,14 +109,14 @@ class SaveAllTest(unittest.TestCase):
             with open(stamp, "w", encoding="latin-1") as f:
                 f.write(damage)
             written, _, err = self.run_quietly(self.jobs())
-            self.assertEqual(len(written), 6, damage)
+            self.assertEqual(len(written), 3 * NF, damage)
             self.assertIn(stamp, err)
             self.assertIn("drawing every figure", err)
         # A folder where the stamp should be: named, ignored, figures still drawn.
         os.remove(stamp)
         os.mkdir(stamp)
         written, _, err = self.run_quietly(self.jobs()[:1], processes=1)
-        self.assertEqual(len(written), 2)
+        self.assertEqual(len(written), NF)
         self.assertIn("not a regular file", err)
         self.assertIn("cannot record", err)
 
@@ -120,7 +126,7 @@ class SaveAllTest(unittest.TestCase):
         try:
             first = os.path.join(self.folder, "first")
             os.mkdir(first)
-            self.assertEqual(len(self.run_quietly(self.jobs(first))[0]), 6)
+            self.assertEqual(len(self.run_quietly(self.jobs(first))[0]), 3 * NF)
             entries = sorted(os.listdir(cache))
             self.assertEqual(len(entries), 3)
             # A new folder, the same inputs: every figure copied, byte for byte.
@@ -146,7 +152,7 @@ class SaveAllTest(unittest.TestCase):
             third = os.path.join(self.folder, "third")
             os.mkdir(third)
             written, _, err = self.run_quietly(self.jobs(third))
-            self.assertEqual(len(written), 2)
+            self.assertEqual(len(written), NF)
             self.assertIn(damaged, err)
             self.assertIn("does not match its checksum", err)
             fourth = os.path.join(self.folder, "fourth")
@@ -165,7 +171,7 @@ class SaveAllTest(unittest.TestCase):
             try:
                 with open(self.inputs[0], "a") as f:
                     f.write(" 5")
-                self.assertEqual(len(self.run_quietly(self.jobs(fourth))[0]), 2)
+                self.assertEqual(len(self.run_quietly(self.jobs(fourth))[0]), NF)
                 self.assertEqual(sorted(e for e in os.listdir(cache) if not e.startswith(".")),
                                  sorted(e for e in os.listdir(cache) if len(e) == 64))
                 self.assertEqual(len([e for e in os.listdir(cache) if len(e) == 64]), 2)
@@ -178,8 +184,8 @@ class SaveAllTest(unittest.TestCase):
 
     def test_jobs_without_inputs_are_always_drawn(self):
         jobs = [(path, make) for path, make, _ in self.jobs()]
-        self.assertEqual(len(self.run_quietly(jobs)[0]), 6)
-        self.assertEqual(len(self.run_quietly(jobs)[0]), 6)
+        self.assertEqual(len(self.run_quietly(jobs)[0]), 3 * NF)
+        self.assertEqual(len(self.run_quietly(jobs)[0]), 3 * NF)
 
 
 if __name__ == "__main__":
