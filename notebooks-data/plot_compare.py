@@ -41,20 +41,60 @@ GAP_CEILING = 1e2
 
 
 MARK_STEP = 0.11  # markers along a line every 11 % of the axes' diagonal
+MAX_LINES = 8  # more tuners than this: small multiples, one panel per family
+
+CONTEXT = {"color": "0.82", "linewidth": 0.6, "linestyle": "-", "zorder": 0.5}
 
 
 def _markevery(tuner):
     """Markers spaced along the line, shifted by the tuner's fixed index (plotting.TUNER_STYLES),
     so curves on top of each other (ceres-lm and ceres-dogleg often are) show both markers."""
     names = list(plotting.TUNER_STYLES)
-    i = names.index(tuner) if tuner in names else len(tuner)
-    shift = ((i % 8) / 8 + (0.5 if i % 16 >= 8 else 0.0)) % 1.0
+    i = names.index(tuner) if tuner in names else zlib_index(tuner)
+    shift = (i * 0.382) % 1.0  # the golden ratio's fraction: neighbours far apart
     return (MARK_STEP * shift, MARK_STEP)
+
+
+def zlib_index(name):
+    import zlib
+
+    return zlib.crc32(name.encode()) % 97
 
 
 def _width(ncols):
     """A double column for three or more panels a row, narrower for one or two."""
     return plotting.DOUBLE_COLUMN if ncols > 2 else 2.4 + 2.3 * ncols
+
+
+def problem_title(problem, dimension=None, config=None):
+    """A panel title: the problem's name; the config's own problem ("config") by what the
+    configuration sets (config: the parsed config.toml, when there is one)."""
+    if str(problem) != "config":
+        return str(problem)
+    parts = []
+    if config:
+        sc, ctl = config.get("scenario", {}), config.get("controller", {})
+        parts = [str(v) for v in (sc.get("system"), sc.get("constraint")) if v]
+        if ctl.get("kind"):
+            parts.append(f"{ctl['kind']} controller")
+    text = "configured problem" + (": " + ", ".join(parts) if parts else "")
+    if dimension is not None:
+        text += f" ({int(dimension)} gains)"
+    return text
+
+
+def read_config(folder):
+    """The folder's config.toml as a dict, or None."""
+    path = os.path.join(folder, "config.toml")
+    if not os.path.isfile(path):
+        return None
+    try:
+        import tomllib
+
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except (ImportError, OSError, ValueError):
+        return None
 
 
 def median_curve(h):
@@ -71,22 +111,91 @@ def median_curve(h):
     return q
 
 
-def convergence_figure(curves, budget=None, ncols=4):
-    """One panel per problem; see the module docstring."""
+def _grid(nrows, ncols, width, row_height, legend_h, sharey_rows=False, sharey_all=False):
+    """nrows × ncols panels (shared x) over a legend row; sharey_rows: one y axis per row."""
+    fig = plotting.plt.figure(figsize=(width, row_height * nrows + legend_h), layout="constrained")
+    grid = fig.add_gridspec(nrows + 1, ncols, height_ratios=[row_height] * nrows + [legend_h])
+    axes = [[None] * ncols for _ in range(nrows)]
+    first = None
+    for r in range(nrows):
+        for c in range(ncols):
+            share = {}
+            if first is not None:
+                share["sharex"] = first
+            if sharey_all and first is not None:
+                share["sharey"] = first
+            elif sharey_rows and c:
+                share["sharey"] = axes[r][0]
+            axes[r][c] = fig.add_subplot(grid[r, c], **share)
+            first = first or axes[r][c]
+    legend_ax = fig.add_subplot(grid[nrows, :])
+    legend_ax.set_axis_off()
+    return fig, axes, legend_ax
+
+
+def _finish_log_panels(axes_flat, ncols, n, xlabel):
+    for i, ax in enumerate(axes_flat):
+        if i + ncols < n:
+            ax.tick_params(labelbottom=False)
+        else:
+            ax.set_xlabel(xlabel)
+
+
+def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_LINES):
+    """The median gap of the recommendation against experiments, with its interquartile band:
+    one panel per problem, or, with more than max_lines tuners, a row per problem and a column
+    per tuner family (the other tuners' medians in grey behind). Each problem's y axis is ranged
+    to its data; see the module docstring."""
     problems = list(dict.fromkeys(curves["problem"]))
+    dims = curves.groupby("problem")["dimension"].first() if "dimension" in curves else {}
     tuners = plotting.order_tuners(curves["tuner"].unique())
+    styles = plotting.tuner_styles(tuners)
     budget = budget or int(curves["experiments"].max())
-    ncols = max(1, min(ncols, len(problems)))
-    fig, axes, legend_ax = plotting.panel_grid_with_legend(len(problems), ncols=ncols,
-                                                           width=_width(ncols))
-    for ax, problem in zip(axes, problems):
+    medians = {}
+    for problem in problems:
         g = curves[curves["problem"] == problem]
         for tuner in tuners:
             h = g[g["tuner"] == tuner]
-            if h.empty:
+            if not h.empty:
+                medians[problem, tuner] = median_curve(h)
+    groups = plotting.group_by_family(tuners)
+    by_family = len(tuners) > max_lines and len(groups) > 1
+    legend_h = plotting.legend_height(tuners)
+    one = by_family and len(problems) == 1  # one problem: a panel per family
+    if one:
+        ncols = min(3, len(groups))
+        nrows = -(-len(groups) // ncols)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
+                                          sharey_all=True)
+        flat = [ax for row in grid_axes for ax in row]
+        for ax in flat[len(groups):]:
+            ax.set_visible(False)
+        cells = [(ax, problems[0], members) for ax, (_, members) in zip(flat, groups)]
+    elif by_family:
+        nrows, ncols = len(problems), len(groups)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, plotting.DOUBLE_COLUMN, 1.15, legend_h,
+                                          sharey_rows=True)
+        cells = [(grid_axes[r][c], problem, members)
+                 for r, problem in enumerate(problems) for c, (_, members) in enumerate(groups)]
+    else:
+        ncols = max(1, min(ncols, len(problems)))
+        nrows = -(-len(problems) // ncols)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, _width(ncols), 1.9, legend_h)
+        flat = [ax for row in grid_axes for ax in row]
+        for ax in flat[len(problems):]:
+            ax.set_visible(False)
+        cells = [(ax, problem, tuners) for ax, problem in zip(flat, problems)]
+    for ax, problem, members in cells:
+        if by_family:  # the other families, for context
+            for tuner in tuners:
+                if tuner not in members and (problem, tuner) in medians:
+                    q = medians[problem, tuner]
+                    ax.plot(q.index, q[0.5], drawstyle="steps-post", rasterized=True, **CONTEXT)
+        for tuner in members:
+            if (problem, tuner) not in medians:
                 continue
-            q = median_curve(h)
-            style = plotting.tuner_style(tuner)
+            q = medians[problem, tuner]
+            style = styles[tuner]
             ax.plot(q.index, q[0.5], label=tuner, drawstyle="steps-post",
                     markevery=_markevery(tuner), **style)
             ax.fill_between(q.index, q[0.25], q[0.75], step="post", color=style["color"],
@@ -94,57 +203,141 @@ def convergence_figure(curves, budget=None, ncols=4):
             if q.index[-1] < budget:  # where the last run stopped
                 ax.plot(q.index[-1], q[0.5].iloc[-1],
                         **{**style, "linestyle": "none", "markersize": 5.5})
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        plotting.log_axis(ax, "x")
+        plotting.log_axis(ax, "y")
         ax.set_xlim(1, budget)
-        ax.set_ylim(GAP_FLOOR / 2, 2 * GAP_CEILING)
-        ax.set_title(problem, fontsize=7)
+        values = [medians[problem, t][[0.25, 0.5, 0.75]].to_numpy().ravel()
+                  for t in tuners if (problem, t) in medians]
+        limits = plotting.data_log_limits(np.concatenate(values) if values else [],
+                                          GAP_FLOOR, GAP_CEILING, pad=1.4)
+        if limits:
+            ax.set_ylim(*limits)
         ax.grid(which="minor", alpha=0.1)
-    plotting.bottom_xlabels(axes, ncols, "experiments")
-    for ax in axes[::ncols]:
-        ax.set_ylabel("median gap of the\nrecommendation")
-    handles, labels = plotting.unique_handles(axes)
-    plotting.legend_in(legend_ax, handles, labels, ncol=min(4 if ncols > 2 else 2, len(labels)))
+    title = lambda p: problem_title(p, dims.get(p) if len(dims) else None, config)
+    if one:
+        fig.suptitle(title(problems[0]), fontsize=8)
+        for (ax, _, _), (family, _) in zip(cells, groups):
+            ax.set_title(plotting.FAMILY_TITLES[family], fontsize=7)
+        flat = [ax for ax, _, _ in cells]
+        for i, ax in enumerate(flat):
+            if i % ncols:
+                ax.tick_params(labelleft=False)
+            else:
+                ax.set_ylabel("median gap of the\nrecommendation")
+        _finish_log_panels(flat, ncols, len(flat), "experiments")
+    elif by_family:
+        for c, (family, _) in enumerate(groups):
+            grid_axes[0][c].set_title(plotting.FAMILY_TITLES[family], fontsize=7)
+        for r, problem in enumerate(problems):
+            grid_axes[r][0].set_ylabel(title(problem) + "\nmedian gap", fontsize=6)
+            for c in range(1, ncols):
+                grid_axes[r][c].tick_params(labelleft=False)
+        flat = [ax for row in grid_axes for ax in row]
+        _finish_log_panels(flat, ncols, len(flat), "experiments")
+    else:
+        for ax, problem, _ in cells:
+            ax.set_title(title(problem), fontsize=7)
+        flat = [ax for ax, _, _ in cells]
+        _finish_log_panels(flat, ncols, len(flat), "experiments")
+        for ax in flat[::ncols]:
+            ax.set_ylabel("median gap of the\nrecommendation")
+    handles, labels = plotting.unique_handles([ax for ax, _, _ in cells])
+    plotting.family_legend(legend_ax, handles, labels)
     return fig
 
 
-def ecdf_figure(data, scopes=None):
-    """COCO's runtime ECDF, one panel per scope (default: the per-dimension pools)."""
+def ecdf_figure(data, scopes=None, config=None, max_lines=MAX_LINES):
+    """COCO's runtime ECDF, one panel per scope (default: the per-dimension pools); with more
+    than max_lines tuners, a row per tuner family (the other tuners in grey behind)."""
     if scopes is None:
         scopes = [s for s in dict.fromkeys(data["scope"]) if str(s).startswith("dimension")]
         if not scopes:
             scopes = list(dict.fromkeys(data["scope"]))
     tuners = plotting.order_tuners(data["tuner"].unique())
-    ncols = min(3, len(scopes))
-    fig, axes, legend_ax = plotting.panel_grid_with_legend(len(scopes), ncols=ncols,
-                                                           row_height=2.2, width=_width(ncols))
+    styles = plotting.tuner_styles(tuners)
+    groups = plotting.group_by_family(tuners)
+    by_family = len(tuners) > max_lines and len(groups) > 1
     budget = int(data["experiments"].max())
-    for ax, scope in zip(axes, scopes):
+    legend_h = plotting.legend_height(tuners)
+    one = by_family and len(scopes) == 1  # one scope: a panel per family
+    if one:
+        ncols = min(3, len(groups))
+        nrows = -(-len(groups) // ncols)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
+                                          sharey_all=True)
+        flat = [ax for row in grid_axes for ax in row]
+        for ax in flat[len(groups):]:
+            ax.set_visible(False)
+        cells = [(ax, scopes[0], members) for ax, (_, members) in zip(flat, groups)]
+    elif by_family:
+        nrows, ncols = len(groups), len(scopes)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, _width(max(ncols, 3)), 1.3, legend_h,
+                                          sharey_all=True)
+        cells = [(grid_axes[r][c], scope, members)
+                 for r, (_, members) in enumerate(groups) for c, scope in enumerate(scopes)]
+    else:
+        ncols = min(3, len(scopes))
+        nrows = -(-len(scopes) // ncols)
+        fig, grid_axes, legend_ax = _grid(nrows, ncols, _width(ncols), 2.2, legend_h,
+                                          sharey_all=True)
+        flat = [ax for row in grid_axes for ax in row]
+        for ax in flat[len(scopes):]:
+            ax.set_visible(False)
+        cells = [(ax, scope, tuners) for ax, scope in zip(flat, scopes)]
+    for ax, scope, members in cells:
         g = data[data["scope"] == scope]
-        for tuner in tuners:
+        if by_family:
+            for tuner in tuners:
+                h = g[g["tuner"] == tuner].sort_values("experiments")
+                if tuner not in members and not h.empty:
+                    ax.plot(h["experiments"], h["fraction"], drawstyle="steps-post",
+                            rasterized=True, **CONTEXT)
+        for tuner in members:
             h = g[g["tuner"] == tuner].sort_values("experiments")
             if h.empty:
                 continue
             ax.plot(h["experiments"], h["fraction"], drawstyle="steps-post", label=tuner,
-                    markevery=_markevery(tuner), **plotting.tuner_style(tuner))
-        ax.set_xscale("log")
+                    markevery=_markevery(tuner), **styles[tuner])
+        plotting.log_axis(ax, "x")
         ax.set_xlim(1, budget)
         ax.set_ylim(0, 1.0)
-        ax.set_title(str(scope))
         ax.grid(which="minor", alpha=0.1)
-    plotting.bottom_xlabels(axes, ncols, "experiments")
-    axes[0].set_ylabel("fraction of (run, target)\npairs solved")
-    handles, labels = plotting.unique_handles(axes)
-    plotting.legend_in(legend_ax, handles, labels, ncol=min(4 if ncols > 2 else 2, len(labels)))
+    title = lambda s: problem_title(s, None, config)
+    flat = [ax for ax, _, _ in cells]
+    if one:
+        fig.suptitle(title(scopes[0]), fontsize=8)
+        for (ax, _, _), (family, _) in zip(cells, groups):
+            ax.set_title(plotting.FAMILY_TITLES[family], fontsize=7)
+        for i, ax in enumerate(flat):
+            if i % ncols:
+                ax.tick_params(labelleft=False)
+            else:
+                ax.set_ylabel("fraction of (run, target)\npairs solved")
+    elif by_family:
+        for c, scope in enumerate(scopes):
+            grid_axes[0][c].set_title(title(scope), fontsize=7)
+        for r, (family, _) in enumerate(groups):
+            grid_axes[r][0].set_ylabel(plotting.FAMILY_TITLES[family] + "\nfraction solved",
+                                       fontsize=6.5)
+            for c in range(1, ncols):
+                grid_axes[r][c].tick_params(labelleft=False)
+    else:
+        for ax, scope, _ in cells:
+            ax.set_title(title(scope))
+        for i, ax in enumerate(flat):
+            if i % ncols:
+                ax.tick_params(labelleft=False)
+        flat[0].set_ylabel("fraction of (run, target)\npairs solved")
+    _finish_log_panels(flat, ncols, len(flat), "experiments")
+    handles, labels = plotting.unique_handles(flat)
+    plotting.family_legend(legend_ax, handles, labels)
     return fig
 
 
 # ------------------------------------------------------------------------------ landscape
 
-# For paths whose tuners share a colour (the 16 fixed styles use each of the 8 Okabe–Ito colours
-# twice): Paul Tol's "muted" colours, also colour-blind safe.
-TOL_MUTED = ["#332288", "#88CCEE", "#44AA99", "#117733", "#999933", "#DDCC77", "#CC6677",
-             "#882255", "#AA4499"]
+# For paths whose colours coincide (a tuner's path beside IFT's own series): the next free one.
+TOL_MUTED = plotting.TOL_MUTED
 
 
 def distinct_colours(preferred):
@@ -161,13 +354,19 @@ def distinct_colours(preferred):
     return out
 
 
-def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star_label=None):
+CLIP_QUANTILE = 0.9
+CONTOUR_FACTORS = (1.1, 2.0, 5.0)
+
+
+def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star_label=None,
+                     units=None):
     """J over a two-gain box (the first two columns of landscape.csv), log colour scale.
 
     rho_star, J_star: the optimum (default: the grid's minimum; star_label, e.g. "grid", is
     added to its legend entry). paths: (label, style, table)
     with the two gain columns, drawn in order with start and end markers. ends: a table with
-    tuner, start_<g>, end_<g> columns (compare's runs), drawn as start → end segments."""
+    tuner, start_<g>, end_<g> columns (compare's runs), drawn as start → end segments. units:
+    {gain: unit} (default plotting.GAIN_UNITS)."""
     gx, gy = land.columns[0], land.columns[1]
     x = np.sort(land[gx].unique())
     y = np.sort(land[gy].unique())
@@ -179,10 +378,31 @@ def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star
     fig, axes = plotting.subplots(1, 1, width=plotting.DOUBLE_COLUMN * 0.72, height=3.6)
     ax = axes[0, 0]
     ax.grid(False)
-    norm = mcolors.LogNorm(vmin=np.nanmin(J[finite]), vmax=np.nanmax(J[finite]))
+    # The colour scale shows the basin: from the grid's minimum to its CLIP_QUANTILE quantile
+    # (higher values all in the top colour: the box's far corners reach 10^4 × J*), with contours
+    # at 1.1, 2 and 5 × J*.
+    values = J[finite]
+    jmin = float(np.nanmin(values))
+    top = float(np.nanquantile(values, CLIP_QUANTILE))
+    if not top > jmin * 1.05:
+        top = float(np.nanmax(values))
+    norm = mcolors.LogNorm(vmin=jmin, vmax=max(top, jmin * 1.05))
     mesh = ax.pcolormesh(x, y, np.where(finite, J, np.nan), shading="auto", norm=norm,
                          cmap="viridis", rasterized=True)
-    fig.colorbar(mesh, ax=ax, label=r"$J(\rho)$", pad=0.02)
+    cbar = fig.colorbar(mesh, ax=ax, label=r"$J(\rho)$" + (
+        f" (clipped at its {CLIP_QUANTILE:.0%} quantile)" if top < np.nanmax(values) else ""),
+        pad=0.02, extend="max" if top < np.nanmax(values) else "neither")
+    cbar.ax.yaxis.set_major_locator(plotting.FitLogLocator())
+    cbar.ax.yaxis.set_major_formatter(plotting.NumberFormatter())
+    cbar.ax.yaxis.set_minor_formatter(plotting.ticker.NullFormatter())
+    j_ref = J_star if J_star is not None and np.isfinite(J_star) and J_star > 0 else jmin
+    levels = [f * j_ref for f in CONTOUR_FACTORS if jmin < f * j_ref < np.nanmax(values)]
+    if levels and len(x) > 1 and len(y) > 1:
+        cs = ax.contour(x, y, np.where(finite, J, np.nan), levels=levels, colors="white",
+                        linewidths=0.6, alpha=0.85)
+        ax.clabel(cs, fmt={lv: f"{f:g}×J*" for lv, f in zip(levels, [
+            f for f in CONTOUR_FACTORS if jmin < f * j_ref < np.nanmax(values)])},
+            fontsize=5.5, inline=True)
     halo = [patheffects.withStroke(linewidth=2.6, foreground="white")]
     preferred = [(label, style.get("color", plotting.tuner_colour(label))) for label, style, _ in paths]
     if ends is not None:
@@ -208,12 +428,12 @@ def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star
             + (f", $J^* = {J_star:.3g}$" if J_star is not None else ""))
     ax.plot(*rho_star, marker="*", ms=13, color="white", mec="black", mew=0.9, ls="none",
             label=star, zorder=5)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    plotting.log_axis(ax, "x")
+    plotting.log_axis(ax, "y")
     ax.set_xlim(x.min(), x.max())
     ax.set_ylim(y.min(), y.max())
-    ax.set_xlabel(plotting.gain_label(gx))
-    ax.set_ylabel(plotting.gain_label(gy))
+    ax.set_xlabel(plotting.gain_label(gx, units=units))
+    ax.set_ylabel(plotting.gain_label(gy, units=units))
     plotting.legend_outside(ax, where="below", ncol=2)
     return fig
 
@@ -270,18 +490,41 @@ def landscape_from_folder(folder, run_dirs=()):
         elif {"best_" + gx, "best_" + gy} <= set(runs.columns):  # older compare output
             ends = runs.rename(columns={"best_" + gx: "end_" + gx, "best_" + gy: "end_" + gy})
             ends["start_" + gx], ends["start_" + gy] = ends["end_" + gx], ends["end_" + gy]
-    return landscape_figure(land, rho_star, J_star, paths, ends)
+    return landscape_figure(land, rho_star, J_star, paths, ends,
+                            units=plotting.gain_units(folder))
+
+
+CAPTIONS = {
+    "convergence": "Median over runs (line) and interquartile range (band) of the gap "
+                   "(J − J*)/(J_ref − J*) of each tuner's recommendation — the noise-free J of the "
+                   "gains it would hand over — against the experiments spent, per problem; a "
+                   "marker before the budget shows where a tuner's last run stopped; each "
+                   "problem's axis is ranged to its data, +∞ (no finite J yet) at the top. With "
+                   "more than 8 tuners, one column per tuner family, the other tuners in grey.",
+    "ecdf": "COCO's runtime ECDF: the fraction of (run, target) pairs solved against the "
+            "experiments spent, over the 51 targets 10^2 … 10^-8 of the gap, pooled per "
+            "dimension. With more than 8 tuners, one row per tuner family, the other tuners in "
+            "grey.",
+    "landscape": "J over the two-gain box on a log colour scale clipped at its 90th percentile "
+                 "(white contours at 1.1, 2 and 5 × J*), the optimum ρ* and each tuner's path or "
+                 "start → recommendation segments.",
+}
 
 
 def main(folder, run_dirs=()):
     out = lambda name: os.path.join(folder, name)
+    config = read_config(folder)
     jobs = []
     if os.path.exists(out("landscape.csv")):
-        jobs.append((out("landscape"), lambda: landscape_from_folder(folder, run_dirs)))
+        jobs.append((out("landscape"), lambda: landscape_from_folder(folder, run_dirs), (),
+                     CAPTIONS["landscape"]))
     if os.path.exists(out("curves.csv")):
-        jobs.append((out("convergence"), lambda: convergence_figure(pd.read_csv(out("curves.csv")))))
+        jobs.append((out("convergence"),
+                     lambda: convergence_figure(pd.read_csv(out("curves.csv")), config=config), (),
+                     CAPTIONS["convergence"]))
     if os.path.exists(out("ecdf.csv")):
-        jobs.append((out("ecdf"), lambda: ecdf_figure(pd.read_csv(out("ecdf.csv")))))
+        jobs.append((out("ecdf"), lambda: ecdf_figure(pd.read_csv(out("ecdf.csv")), config=config),
+                     (), CAPTIONS["ecdf"]))
     plotting.save_all(jobs)
 
 

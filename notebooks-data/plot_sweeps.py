@@ -9,8 +9,8 @@ STUDY_NAME is step_size, lambda, noise or injection_scale (any other name gets a
 of the final J against the numeric axis with the most values); DIR holds the merged runs.csv and
 iterations.csv (`tunebench sweep STUDY --out DIR && tunebench merge DIR`); LANDSCAPE_DIR holds
 `tunebench landscape --out LANDSCAPE_DIR` (landscape.csv, landscape.json) for J* and ρ*.
-The figure is written to DIR/STUDY_NAME.pdf and DIR/STUDY_NAME.png (300 dpi, atomically; the
-style of plotting.py) and a small summary table to DIR/STUDY_NAME_summary.csv. Repetitions of a
+The figure is written to DIR/STUDY_NAME.pdf, .png (300 dpi) and .svg (atomically; the style of
+plotting.py; recorded with its caption in DIR/.figures.json) and a small summary table to DIR/STUDY_NAME_summary.csv. Repetitions of a
 setting are drawn as a band: the median line and the min–max band over them.
 
 The noise and injection_scale figures also call the tunebench program (the environment
@@ -134,14 +134,14 @@ def step_size(folder, land, meta):
             band(ax, a, gp, "J50", f"$p = {p}$, {last} iterations", C[i], marker="s")
         if js:
             ax.axhline(js, color="k", lw=0.8, ls=":", label=f"$J^* = {js:.4g}$")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        plotting.log_axis(ax, "x")
+        plotting.log_axis(ax, "y")
         ax.set_xlabel(label_axis(a))
         ax.set_title(rf"$\rho_0 = [{rho0[0]:g}, {rho0[1]:g}]$")
         ax.grid(which="minor", alpha=0.1)
     axs[0].set_ylabel(r"$J$ at the iterate")
     plotting.legend_outside(axs[-1])
-    save(fig, os.path.join(folder, "step_size.png"))
+    plotting.save_with_caption(fig, os.path.join(folder, "step_size.png"), CAPTIONS["step_size"])
     cols = ["tuner.initial_gains", "tuner.ift.step_p", "tuner.ift.step_a", "J8", "J50", "best_J"]
     # Experiments to the targets of `tunebench compare`: the first experiment after which the
     # normalised gap (best J − J*)/(J(ρ0) − J*) is at or below each target.
@@ -235,18 +235,18 @@ def lambda_study(folder, land, meta):
         ax_gap.set_title("IFT's relative gap to the (unpolished) grid optimum")
         plotting.legend_outside(ax_gap, where="below", ncol=2)
     for ax in (ax_rho, ax_J, ax_gap):
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        plotting.log_axis(ax, "x")
+        plotting.log_axis(ax, "y")
         ax.set_xlabel(label_axis(lam_key))
         ax.grid(which="minor", alpha=0.1)
-    ax_rho.set_ylabel("gain")
+    ax_rho.set_ylabel(r"gain ($k_P$ [1/s²], $k_D$ [1/s])")
     ax_rho.set_title(r"Optimal gains $\rho^*(\lambda)$ and IFT's end points")
     plotting.legend_outside(ax_rho, where="below", ncol=2)
     ax_J.set_ylabel(r"$J$")
     ax_J.set_title(rf"$J^*(\lambda)$ and IFT's final $J$ ({last} iterations)")
     plotting.legend_outside(ax_J, where="below")
-    ax_p.set_xscale("log")
-    ax_p.set_yscale("log")
+    plotting.log_axis(ax_p, "x")
+    plotting.log_axis(ax_p, "y")
     ax_p.set_xlabel(r"tracking energy $\Sigma_k \|\tilde y_k\|^2$")
     ax_p.set_ylabel(r"effort energy $\Sigma_k \|w_k\|^2$")
     ax_p.set_title("Tracking against effort")
@@ -254,7 +254,7 @@ def lambda_study(folder, land, meta):
     ax_p.legend(loc="upper left")  # the corner no (tracking, effort) pair reaches
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     fig.colorbar(sm, ax=ax_p, label=r"$\lambda$")
-    save(fig, os.path.join(folder, "lambda.png"))
+    plotting.save_with_caption(fig, os.path.join(folder, "lambda.png"), CAPTIONS["lambda"])
     (summary if len(summary) else runs).to_csv(os.path.join(folder, "lambda_summary.csv"),
                                                index=False)
 
@@ -320,7 +320,7 @@ def noise(folder, land, meta):
     summary = pd.DataFrame(rows)
     for ax in axs[:2]:
         ax.set_xscale("symlog", linthresh=1e-3)
-        ax.set_yscale("log")
+        plotting.log_axis(ax, "y")
         ax.set_xlabel(label_axis("noise.sigma_y"))
         ax.grid(which="minor", alpha=0.1)
     axs[0].set_ylabel(r"noise-free $J$(final gains) $- J^*$" if js
@@ -333,7 +333,7 @@ def noise(folder, land, meta):
     axs[2].set_title(r"Gradient estimates at $\rho_0$ ($\sigma > 0$)")
     for ax in axs:
         plotting.legend_outside(ax, where="below")
-    save(fig, os.path.join(folder, "noise.png"))
+    plotting.save_with_caption(fig, os.path.join(folder, "noise.png"), CAPTIONS["noise"])
     summary.to_csv(os.path.join(folder, "noise_summary.csv"), index=False)
 
 
@@ -358,8 +358,8 @@ def injection_scale(folder, land, meta):
                          "gap_median": gv["gap"].median(), "gap_min": gv["gap"].min(),
                          "gap_max": gv["gap"].max(), "final_kp_median": gv["final_kp"].median(),
                          "final_kd_median": gv["final_kd"].median()})
-    axs[0].set_xscale("log")
-    axs[0].set_yscale("log")
+    plotting.log_axis(axs[0], "x")
+    plotting.log_axis(axs[0], "y")
     axs[0].set_xlabel(label_axis(key))
     axs[0].set_ylabel(r"noise-free $J$(final gains) $- J^*$" if js
                       else r"noise-free $J$(final gains)")
@@ -382,8 +382,8 @@ def injection_scale(folder, land, meta):
             grad_rows += [{"point": lab, "injection_scale": s, "relative_error": e,
                            "ift_kp": r["ift"][0], "ift_kd": r["ift"][1], "fd_kp": r["fd"][0],
                            "fd_kd": r["fd"][1]} for s, e, r in zip(scales, err, res)]
-        axs[1].set_xscale("log")
-        axs[1].set_yscale("log")
+        plotting.log_axis(axs[1], "x")
+        plotting.log_axis(axs[1], "y")
         axs[1].set_xlabel(r"injection scale $s$")
         axs[1].set_ylabel(r"$\|g_\mathrm{IFT} - g_\mathrm{FD}\|\,/\,\|g_\mathrm{FD}\|$")
         axs[1].set_title("Noise-free IFT gradient against central differences")
@@ -391,7 +391,8 @@ def injection_scale(folder, land, meta):
         plotting.legend_outside(axs[1], where="below")
         pd.DataFrame(grad_rows).to_csv(os.path.join(folder, "injection_scale_gradient.csv"),
                                        index=False)
-    save(fig, os.path.join(folder, "injection_scale.png"))
+    plotting.save_with_caption(fig, os.path.join(folder, "injection_scale.png"),
+                               CAPTIONS["injection_scale"])
     summary.to_csv(os.path.join(folder, "injection_scale_summary.csv"), index=False)
 
 
@@ -426,14 +427,14 @@ def generic_figure(runs, name, js=None):
                  marker="os^vDPX*"[i % 8], ls=["-", DASHED][(i // 8) % 2])
         ax.set_xlabel(label_axis(x))
         if (runs[x] > 0).all():
-            ax.set_xscale("log")
+            plotting.log_axis(ax, "x")
     else:
         labels = runs[axis_keys].astype(str).agg("; ".join, axis=1) if axis_keys else runs.run_id
         ax.bar(range(len(runs)), runs["final_J"], color=plotting.PALETTE[4])
         ax.set_xticks(range(len(runs)), labels, rotation=60, ha="right", fontsize=7)
     if js:
         ax.axhline(js, color="k", ls=":", lw=0.8, label=f"$J^* = {js:.4g}$")
-    ax.set_yscale("log")
+    plotting.log_axis(ax, "y")
     ax.set_ylabel(r"$J$ at the final iterate")
     ax.set_title(f"Study '{name}': median and min–max over repetitions")
     ax.grid(which="minor", alpha=0.1)
@@ -445,8 +446,27 @@ def generic_figure(runs, name, js=None):
 def generic(name, folder, land, meta):
     """Any other study: generic_figure of its merged runs."""
     runs, _ = load(folder)
-    save(generic_figure(runs, name, J_star(land, meta)), os.path.join(folder, f"{name}.png"))
+    plotting.save_with_caption(generic_figure(runs, name, J_star(land, meta)),
+                               os.path.join(folder, f"{name}.png"),
+                               f"Study '{name}': the final J against the study's numeric axis with "
+                               "the most values, the median line and min–max band over the "
+                               "repetitions of each setting of the other axes.")
 
+
+CAPTIONS = {
+    "step_size": "J at iteration 8 (dashed) and at the last iteration (solid) against the step "
+                 "size a of γ_k = a/k^p, one panel per start ρ0, median and min–max over "
+                 "repetitions; the dotted line is J*.",
+    "lambda": "The effort weight λ: the grid's optimal gains ρ*(λ) (kP [1/s²], kD [1/s]) and "
+              "IFT's end points, J*(λ) against IFT's final J, IFT's relative gap, and tracking "
+              "against effort energy with the grid's Pareto front.",
+    "noise": "Measurement noise σ: the noise-free J of IFT's final gains minus J*, the relative "
+             "error of the gradient estimate at ρ0, and the estimates themselves, for the "
+             "unbiased three-experiment and the two-experiment shortcut.",
+    "injection_scale": "IFT's injection scale s: the noise-free J of its final gains minus J* "
+                       "per noise level, and the noise-free IFT gradient against central "
+                       "differences.",
+}
 
 STUDIES = {"step_size": step_size, "lambda": lambda_study, "noise": noise,
            "injection_scale": injection_scale}
@@ -461,7 +481,7 @@ def main(argv):
         STUDIES[name](folder, land, meta)
     else:
         generic(name, folder, land, meta)
-    print(f"wrote {os.path.join(folder, name)}.pdf and .png")
+    print(f"wrote {os.path.join(folder, name)}.pdf, .png and .svg")
 
 
 if __name__ == "__main__":
