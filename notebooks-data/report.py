@@ -599,7 +599,8 @@ def sanitize_svg(data, prefix, label):
         for key in list(el.attrib):
             value = el.attrib[key]
             ns, _, local = key[1:].partition("}") if key.startswith("{") else ("", "", key)
-            if ns not in ("", XLINK_NS, XML_NS) or local.lower().startswith("on"):
+            if (ns not in ("", XLINK_NS, XML_NS) or local.lower().startswith("on")
+                    or ns == XML_NS and local not in ("space", "lang")):
                 drop(f"{local} attribute")
                 del el.attrib[key]
                 continue

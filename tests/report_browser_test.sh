@@ -415,21 +415,29 @@ text = open(path, encoding="utf-8").read()
 hostile = ('<script>document.title="pwned"</script>'
            '<rect width="5" height="5" onclick="alert(1)" fill="url(https://evil.invalid/#x)"/>'
            '<image href="https://evil.invalid/a.png" width="5" height="5"/>'
+           '<use xlink:href="https://evil.invalid/b.svg#c"/>'
+           '<a xlink:href="javascript:alert(2)"><rect width="5" height="5"/></a>'
+           '<set attributeName="href" to="javascript:alert(3)"/>'
+           '<g style="fill:url(https://evil.invalid/p)" xml:base="https://evil.invalid/"/>'
            '<foreignObject><div xmlns="http://www.w3.org/1999/xhtml">hi</div></foreignObject>'
            '<style>@import url(https://evil.invalid/a.css);</style>')
 i = text.index(">", text.index("<svg")) + 1
 open(path, "w", encoding="utf-8").write(text[:i] + hostile + text[i:])
 EOF
     ln -s /etc/hostname "$dmg/linked.svg"
+    printf '%s\n' '<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaaaa">' \
+        '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>' \
+        '<svg xmlns="http://www.w3.org/2000/svg"><text>&b;</text></svg>' > "$dmg/entities.svg"
     report "$dmg"
     out=$dmg/report.html
     grep -q 'convergence.svg</code>: not well-formed XML' "$out" ||
         fail "the truncated convergence.svg is not named as unusable"
     grep -q 'linked.svg</code>: a symbolic link' "$out" || fail "the symbolic link linked.svg is not named"
+    grep -q 'entities.svg</code>: declares XML entities' "$out" || fail "entities.svg is not refused"
     grep -q 'data-figure="convergence" data-format="png"' "$out" ||
         fail "the truncated SVG's figure does not fall back to its PNG"
     grep -q 'data-figure="ecdf" data-format="svg"' "$out" || fail "the cleaned ecdf.svg is not inline"
-    grep -Eq 'pwned|onclick=|evil\.invalid|<foreignObject|@import' "$out" &&
+    grep -Eq 'pwned|onclick=|evil\.invalid|javascript:|<foreignObject|<set |@import|aaaaaaaaaa' "$out" &&
         fail "hostile parts of ecdf.svg reached the report"
     "$PY" "$T/check.py" static "$out" || fail "damaged: report.html refers outside itself"
     browse damaged "$out" || fail "damaged: errors in Chromium"
