@@ -705,8 +705,9 @@ class Page:
         self.folder = folder
         self.kind = kind
         self.ids = Ids()
+        self.ids.used.update(("top", "unusable-files", "folder-contents"))
         self.title = None
-        self.toc = []  # (level, id, plain text)
+        self.toc = [(2, "top", "Overview")]  # (level, id, plain text); level 9: a figure
         self.figures = self._find_figures()  # stem -> {formats}
         self.placed = []  # stems in page order
         self.stamp = self._read_stamp()
@@ -1347,13 +1348,16 @@ def render(folder, kind):
             meta.append(f"commit {build['git_commit']}" + (" (with uncommitted changes)"
                                                            if build.get("git_dirty") else ""))
     meta.append(f"folder {name}")
-    problems = ""
+    warning, problems = "", ""
     if folder.problems:
+        n = len(folder.problems)
+        warning = (f'<p class="problems">{n} file{"s" if n > 1 else ""} of this folder could not '
+                   f'be used: see <a href="#unusable-files">Unusable files</a>.</p>')
         items = "".join(f"<li><code>{esc(n)}</code>: {esc(r)}</li>" for n, r in folder.problems)
-        problems = (f'<section class="problems" id="unusable-files"><h2>Unusable files</h2>'
-                    f"<p>These files could not be used and are left out of this page:</p>"
-                    f"<ul>{items}</ul></section>")
-        page.toc.insert(0, (2, "unusable-files", "Unusable files"))
+        problems = (f'<section class="problems"><h2 id="unusable-files">Unusable files</h2>'
+                    f"<p>These files could not be used and are left out of this page (or shown "
+                    f"in another format, as their figure says):</p><ul>{items}</ul></section>")
+        page.toc.append((2, "unusable-files", "Unusable files"))
     page.toc.append((2, "folder-contents", "Folder contents"))
     files = (f'<section><h2 id="folder-contents">Folder contents<a class="anchor" '
              f'href="#folder-contents">#</a></h2>{files_section(page)}</section>')
@@ -1371,10 +1375,11 @@ def render(folder, kind):
 <div class="layout">
 <nav class="toc" aria-label="Contents"><h2>Contents</h2>{page.toc_html()}</nav>
 <main>
-<header class="top"><p class="kind">{esc(KIND_TITLES[kind])} · tunebench</p>
+<header class="top" id="top"><p class="kind">{esc(KIND_TITLES[kind])} · tunebench</p>
 <h1>{Markdown(page).inline(title)}</h1><p class="meta">{esc(" · ".join(meta))}</p></header>
-{problems}
+{warning}
 {chr(10).join(sections)}
+{problems}
 {files}
 <footer>Written by <code>notebooks-data/report.py</code> from the files of this folder; every figure and table is inline, nothing is loaded from the network.</footer>
 </main>
