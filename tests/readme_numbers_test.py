@@ -18,6 +18,8 @@
    line with the date and commit). The state-of-the-art compares (~35 s) are rerun only with
    TUNEBENCH_README_FULL=1.
 4. docs/tuners.md's quoted J* of the PUMA 560's instances are the shipped reference's.
+5. The sizes the README's command examples quote (`compare --suite default`: problems,
+   instances, experiments per gain; `compare`: repetitions, budget) are this build's.
 """
 import gzip
 import json
@@ -211,6 +213,29 @@ def main(binary):
             expect(f"{shipped:.{len(text.split('.')[1])}f}" == text,
                    f"docs/tuners.md quotes J* = {text} for puma560-joints instance {i}, "
                    f"the shipped reference has {shipped}")
+
+    # 5. the suite's and compare's sizes quoted in the README's command examples
+    readme = rn.README.read_text(encoding="utf-8")
+    m = re.search(r"compare --suite default\s+# (\d+) problems × instances (\d+)–(\d+), (\d+) "
+                  r"experiments per gain", readme)
+    if expect(m is not None, "README.md no longer describes `compare --suite default` in the form "
+              "this test reads (update tests/readme_numbers_test.py)"):
+        quoted = [int(v) for v in m.groups()]
+        actual = [default["problems"], default["instances"][0], default["instances"][-1],
+                  rn.manifest(rn.folder("suite-default"))["budget_per_gain"]]
+        expect(quoted == actual and default["instances"] == list(range(actual[1], actual[2] + 1)),
+               f"README.md says the default suite is {quoted} (problems, instances, experiments "
+               f"per gain); this build's is {actual}")
+    m = re.search(r"build/tunebench compare\s+# every tuner, (\d+) reps, (\d+) experiments", readme)
+    config = rn.run_binary(binary, "simulate", "--print-config")
+    section = config[config.index("[compare]"):]
+    reps = int(re.search(r"^repetitions = (\d+)", section, re.M).group(1))
+    budget = int(re.search(r"^budget = (\d+)", section, re.M).group(1))
+    if expect(m is not None, "README.md no longer describes the default `compare` in the form this "
+              "test reads (update tests/readme_numbers_test.py)"):
+        expect([int(v) for v in m.groups()] == [reps, budget],
+               f"README.md says `compare` runs {m.groups()} repetitions and experiments; the "
+               f"defaults are {reps} and {budget}")
 
     took = time.time() - start
     if failures:
