@@ -29,9 +29,9 @@ import io
 import json
 import os
 import re
+import secrets
 import stat
 import sys
-import tempfile
 import xml.etree.ElementTree as ET
 
 REPORT = "report.html"
@@ -496,19 +496,6 @@ def _plain(markdown_text):
     t = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", markdown_text)
     t = re.sub(r"[`*]", "", t)
     return t
-
-
-def count_markdown_tables(text):
-    """The number of tables a Markdown text holds (what the browser test compares against)."""
-    md = Markdown(None)
-    lines = text.replace("\r\n", "\n").split("\n")
-    count, in_fence = 0, False
-    for i in range(len(lines)):
-        if md._FENCE.match(lines[i]):
-            in_fence = not in_fence
-        elif not in_fence and md._is_table(lines, i):
-            count += 1
-    return count
 
 
 # ------------------------------------------------------------------------------------- SVG
@@ -1406,14 +1393,22 @@ def write_report(folder, text):
                                   f"not replacing it (remove it first)")
 
     check()
-    fd, tmp = tempfile.mkstemp(prefix=".report-", suffix=".html.part", dir=folder.path)
-    tmp_name = os.path.basename(tmp)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW
+    for _ in range(100):
+        tmp_name = f".report-{secrets.token_hex(8)}.html.part"
+        try:
+            fd = os.open(tmp_name, flags, 0o644, dir_fd=folder.fd)
+            break
+        except FileExistsError:
+            continue
+    else:
+        raise FileExistsError(f"no free temporary name in {folder.path}")
     try:
+        os.fchmod(fd, 0o644)
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
         check()
         os.replace(tmp_name, REPORT, src_dir_fd=folder.fd, dst_dir_fd=folder.fd)
     except BaseException:
