@@ -342,6 +342,13 @@ def render_suite(binary):
     safest = [t for t in order if diverged[t] == 0]
     worst = sorted(tuners, key=lambda t: -diverged[t])[:3]
     claim(diverged[worst[0]] > 10, "a tuner that wins on speed would crash a real arm often")
+    dim_rank = {s: {t: int(cell[(s, t)][1]) for t in tuners if (s, t) in cell} for s in scopes}
+    claim(dim_rank["dimension 4"].get("nlopt-gn_direct_l") == 1, "DIRECT-L leads on swinging-link")
+    local = {"nlopt-ln_neldermead", "nlopt-ln_cobyla", "nlopt-ln_sbplx", "nlopt-ln_bobyqa"}
+    claim(set(leaders["dimension 5"]) <= local, "the local methods do best on the 5-gain ARC problem")
+    ranked = sorted(dim_rank["all problems"].values())
+    claim(all(dim_rank["all problems"][t] > ranked[len(ranked) // 2]
+              for t in ("pagmo-cmaes", "pagmo-xnes")), "CMA-ES and xNES rank in the lower half")
     claim(all(noise[t][-1] < noise[t][0] for t in loss[:4]), "the IFTs and Ceres lose under noise")
     n_runs, n_exp = len(runs), runs.experiments.sum()
     expected = len(tuners) * len(problems) * len(instances) * m["repetitions"]
@@ -396,6 +403,11 @@ experiments; `fixed_budget.csv` has 10, 30 and 100 too):
 - What it costs the plant: {', '.join(f"`{t}` ran {diverged[t]:.3g} diverged experiments per 100 (median peak torque of a run {power(torque[t])} N·m)" for t in worst)};
   no experiment diverged for {', '.join(f'`{t}`' for t in safest)}. A tuner that wins on speed
   here would crash a real arm often.
+- Part of DIRECT-L's lead on `swinging-link` is its first point, the box's (geometric) centre,
+  which lies near the optimum's basin on that problem; CMA-ES and xNES (ranks
+  {dim_rank['all problems']['pagmo-cmaes']} and {dim_rank['all problems']['pagmo-xnes']} of
+  {len(ranked)} over all problems) pay for their population's generations at these budgets; the
+  local methods lead on the 5-gain ARC problem.
 - `arc`'s instances have J_ref only {margin.min():.0f}–{margin.max():.0f} % above J*, so every
   gap there is relative to a small margin.
 - The reference held: {beaten_text}."""
