@@ -111,6 +111,16 @@ def median_curve(h):
     return q
 
 
+def step_points(q):
+    """The rows of a step curve where a value changes, and the last: drawn with steps-post they
+    give the same picture with far fewer vertices (small SVGs and PDFs)."""
+    if len(q) <= 2:
+        return q
+    changed = (q.diff().abs() > 0).any(axis=1)
+    changed.iloc[0] = changed.iloc[-1] = True
+    return q[changed.to_numpy()]
+
+
 def _grid(nrows, ncols, width, row_height, legend_h, sharey_rows=False, sharey_all=False):
     """nrows × ncols panels (shared x) over a legend row; sharey_rows: one y axis per row."""
     fig = plotting.plt.figure(figsize=(width, row_height * nrows + legend_h), layout="constrained")
@@ -150,14 +160,14 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
     dims = curves.groupby("problem")["dimension"].first() if "dimension" in curves else {}
     tuners = plotting.order_tuners(curves["tuner"].unique())
     styles = plotting.tuner_styles(tuners)
-    budget = budget or int(curves["experiments"].max())
+    xmax = budget or int(curves["experiments"].max())
     medians = {}
     for problem in problems:
         g = curves[curves["problem"] == problem]
         for tuner in tuners:
             h = g[g["tuner"] == tuner]
             if not h.empty:
-                medians[problem, tuner] = median_curve(h)
+                medians[problem, tuner] = step_points(median_curve(h))
     groups = plotting.group_by_family(tuners)
     by_family = len(tuners) > max_lines and len(groups) > 1
     legend_h = plotting.legend_height(tuners)
@@ -185,12 +195,14 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
         for ax in flat[len(problems):]:
             ax.set_visible(False)
         cells = [(ax, problem, tuners) for ax, problem in zip(flat, problems)]
+    budgets = curves.groupby("problem")["experiments"].max()
     for ax, problem, members in cells:
+        problem_budget = max(int(budgets[problem]), 1) if budget is None else budget
         if by_family:  # the other families, for context
             for tuner in tuners:
                 if tuner not in members and (problem, tuner) in medians:
                     q = medians[problem, tuner]
-                    ax.plot(q.index, q[0.5], drawstyle="steps-post", rasterized=True, **CONTEXT)
+                    ax.plot(q.index, q[0.5], drawstyle="steps-post", **CONTEXT)
         for tuner in members:
             if (problem, tuner) not in medians:
                 continue
@@ -200,12 +212,12 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
                     markevery=_markevery(tuner), **style)
             ax.fill_between(q.index, q[0.25], q[0.75], step="post", color=style["color"],
                             alpha=0.07, lw=0, rasterized=True)
-            if q.index[-1] < budget:  # where the last run stopped
+            if q.index[-1] < problem_budget:  # where the last run stopped
                 ax.plot(q.index[-1], q[0.5].iloc[-1],
                         **{**style, "linestyle": "none", "markersize": 5.5})
         plotting.log_axis(ax, "x")
         plotting.log_axis(ax, "y")
-        ax.set_xlim(1, budget)
+        ax.set_xlim(1, xmax)
         values = [medians[problem, t][[0.25, 0.5, 0.75]].to_numpy().ravel()
                   for t in tuners if (problem, t) in medians]
         limits = plotting.data_log_limits(np.concatenate(values) if values else [],
@@ -290,13 +302,14 @@ def ecdf_figure(data, scopes=None, config=None, max_lines=MAX_LINES):
             for tuner in tuners:
                 h = g[g["tuner"] == tuner].sort_values("experiments")
                 if tuner not in members and not h.empty:
-                    ax.plot(h["experiments"], h["fraction"], drawstyle="steps-post",
-                            rasterized=True, **CONTEXT)
+                    h = step_points(h.set_index("experiments")[["fraction"]])
+                    ax.plot(h.index, h["fraction"], drawstyle="steps-post", **CONTEXT)
         for tuner in members:
             h = g[g["tuner"] == tuner].sort_values("experiments")
             if h.empty:
                 continue
-            ax.plot(h["experiments"], h["fraction"], drawstyle="steps-post", label=tuner,
+            h = step_points(h.set_index("experiments")[["fraction"]])
+            ax.plot(h.index, h["fraction"], drawstyle="steps-post", label=tuner,
                     markevery=_markevery(tuner), **styles[tuner])
         plotting.log_axis(ax, "x")
         ax.set_xlim(1, budget)

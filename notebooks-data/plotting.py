@@ -663,10 +663,12 @@ def _sha256(paths, extra=b""):
 
 
 def _fingerprint(job):
-    """What a figure is drawn from: its input files, every script of this folder (a restyle
-    redraws) and matplotlib's version."""
+    """What a figure is drawn from: its input files, the drawing scripts of this folder (a
+    restyle redraws) and matplotlib's version."""
     here = os.path.dirname(os.path.abspath(__file__))
-    scripts = sorted(os.path.join(here, f) for f in os.listdir(here) if f.endswith(".py"))
+    # The drawing scripts only (plotting.py, plot_*.py): not report.py or other tools beside them.
+    scripts = sorted(os.path.join(here, f) for f in os.listdir(here)
+                     if f.endswith(".py") and (f == "plotting.py" or f.startswith("plot_")))
     base = os.path.basename(job[0]).encode()
     return _sha256(list(scripts) + list(job[2]), base + b"\0" + matplotlib.__version__.encode())
 
