@@ -17,7 +17,8 @@
    their files must be the committed ones byte for byte (SUMMARY.md and REPORT.md but for the
    line with the date and commit). The state-of-the-art compares (~35 s) are rerun only with
    TUNEBENCH_README_FULL=1.
-4. docs/tuners.md's quoted J* of the PUMA 560's instances are the shipped reference's.
+4. docs/tuners.md's quoted J* of the PUMA 560's instances and reference version are the shipped
+   reference's.
 5. The sizes the README's command examples quote (`compare --suite default`: problems,
    instances, experiments per gain; `compare`: repetitions, budget) are this build's.
 """
@@ -213,6 +214,12 @@ def main(binary):
             expect(f"{shipped:.{len(text.split('.')[1])}f}" == text,
                    f"docs/tuners.md quotes J* = {text} for puma560-joints instance {i}, "
                    f"the shipped reference has {shipped}")
+
+    m = re.search(r"References: the shipped file \((v\d+)\)", tuners_md)
+    if expect(m is not None, "docs/tuners.md no longer names the shipped reference's version in "
+              "the form this test reads (update tests/readme_numbers_test.py)"):
+        expect(m.group(1) == version, f"docs/tuners.md names reference {m.group(1)}, this build "
+               f"ships {version}")
 
     # 5. the suite's and compare's sizes quoted in the README's command examples
     readme = rn.README.read_text(encoding="utf-8")
