@@ -364,7 +364,8 @@ class Markdown:
         return cells
 
     def table(self, header, align, rows, source):
-        out = [f'<div class="table-wrap"><table class="md" data-source="{esc(source)}"><thead><tr>']
+        wide = " wide" if len(header) >= 10 else ""
+        out = [f'<div class="table-wrap"><table class="md{wide}" data-source="{esc(source)}"><thead><tr>']
         for j, cell in enumerate(header):
             a = f' style="text-align:{align[j]}"' if j < len(align) and align[j] else ""
             out.append(f"<th{a}>{self.inline(cell)}</th>")
@@ -696,10 +697,9 @@ class Page:
         self.title = None
         self.toc = [(2, "top", "Overview")]  # (level, id, plain text); level 9: a figure
         self.figures = self._find_figures()  # stem -> {formats}
+        self.fig_ids = {stem: self.ids.make(stem, "fig-") for stem in sorted(self.figures)}
         self.placed = []  # stems in page order
         self.stamp = self._read_stamp()
-        self.md_captions = {}
-        self.number = {}
 
     # figures ------------------------------------------------------------------------------
     def _find_figures(self):
@@ -753,7 +753,7 @@ class Page:
         stem = self.stem_of(src)
         if stem is None:
             return esc(alt or src)  # not an image of the folder: never loaded
-        return f'<a href="#fig-{esc(stem)}">{esc(alt or stem)}</a>'
+        return f'<a href="#{self.fig_ids[stem]}">{esc(alt or stem)}</a>'
 
     def figure_block(self, alt, src):
         stem = self.stem_of(src)
@@ -768,8 +768,7 @@ class Page:
         formats = self.figures[stem]
         caption_md = self.stamp.get(stem) or md_caption or ""
         plain_caption = _plain(caption_md) or stem
-        fig_id = f"fig-{stem}"
-        self.ids.used.add(fig_id)
+        fig_id = self.fig_ids[stem]
         self.toc.append((9, fig_id, f"Figure {n}: {_short(plain_caption)}"))
         notes, body, fmt = [], None, "none"
         if "svg" in formats:
@@ -915,8 +914,9 @@ def csv_table(folder, rel, source_class="csv", columns=None, max_rows=MAX_TABLE_
         return '<p class="muted">(empty)</p>', 0
     header, body = rows[0], rows[1:]
     keep = [i for i, h in enumerate(header) if columns is None or h in columns]
-    out = [f'<div class="table-wrap"><table class="{source_class}" data-source="{esc(rel)}"><thead><tr>']
-    out += [f"<th>{esc(header[i])}</th>" for i in keep]
+    wide = " wide" if len(keep) >= 10 else ""
+    out = [f'<div class="table-wrap"><table class="{source_class}{wide}" data-source="{esc(rel)}"><thead><tr>']
+    out += [f"<th>{breakable(header[i])}</th>" for i in keep]
     out.append("</tr></thead><tbody>")
     shown = [[fmt_value(row[i]) if i < len(row) else "" for i in keep] for row in body[:max_rows]]
     classes = column_classes(shown, len(keep))
@@ -927,6 +927,11 @@ def csv_table(folder, rel, source_class="csv", columns=None, max_rows=MAX_TABLE_
         out.append(f'<p class="muted">The first {max_rows} of {len(body)} rows; all are in '
                    f'<a href="{esc(rel)}"><code>{esc(rel)}</code></a>.</p>')
     return "".join(out), len(body)
+
+
+def breakable(name):
+    """A column name that may wrap after its dots (tuner.ift.step_a)."""
+    return esc(name).replace(".", ".<wbr>")
 
 
 def find_seeds(config, prefix=""):
@@ -1161,9 +1166,14 @@ def sweep_sections(page, manifest):
         out.append(page.section("Figures", lambda: "\n".join(page.remaining_figures())))
     # Set-up: the study file when the folder holds one, the first run's config and the axes.
     setup = []
+    if len(page.figures) == 1:
+        page.study_name = next(iter(page.figures))
     for name in folder.listdir():
         if name.endswith(".toml") and name != "config.toml":
             text = folder.text(name)
+            parsed = parse_toml(folder, name, text) if text is not None else None
+            if isinstance(parsed, dict) and isinstance(parsed.get("name"), str):
+                page.study_name = parsed["name"][:100]
             if text is not None:
                 setup.append(f'<details class="config" open><summary>study file <code>{esc(name)}'
                              f'</code></summary><pre><code>{esc(text)}</code></pre></details>')
@@ -1203,7 +1213,7 @@ def sweep_sections(page, manifest):
         link = (f'<a href="runs/{esc(rid)}/">{esc(rid)}</a>' if rid in manifests else esc(rid))
         rows.append("<tr>" + "".join([
             f'<td class="num">{esc(study[i].get("index", str(i)) if i < len(study) else str(i))}</td>',
-            f"<td><code>{link}</code></td>", f"<td>{esc(axes)}</td>",
+            f"<td><code>{link}</code></td>", td(esc(axes), "", "nw" if len(axes) <= 60 else ""),
             f"<td>{esc(str(m.get('status', 'no manifest')))}</td>",
             f"<td class=\"num\">{json_value(result.get('experiments', ''))}</td>",
             f"<td class=\"num\">{json_value(result.get('final_J', ''))}</td>",
@@ -1265,6 +1275,8 @@ thead th{border-bottom:2px solid #9aa5b1;background:var(--bg-alt);vertical-align
 tbody tr:nth-child(even) td{background:#fafbfc}
 td.num{text-align:right;white-space:nowrap}
 td.nw{white-space:nowrap}
+table.wide{font-size:.78rem}
+table.wide th,table.wide td{padding:.25rem .4rem}
 table.kv th{font-weight:600;background:none;white-space:nowrap;color:var(--muted)}
 figure.figure{margin:1.2rem 0 1.8rem;padding:.8rem;border:1px solid var(--line);border-radius:6px;background:#fff;break-inside:avoid;page-break-inside:avoid}
 .figure-body{text-align:center}
@@ -1321,6 +1333,8 @@ def render(folder, kind):
     sections = {"compare": compare_sections, "reproduce": reproduce_sections,
                 "sweep": sweep_sections}[kind](page, manifest)
     name = os.path.basename(os.path.abspath(folder.path))
+    if kind == "sweep":
+        name = getattr(page, "study_name", None) or name
     title = page.title or (f"Sweep {name}" if kind == "sweep" else KIND_TITLES[kind])
     meta = []
     if manifest is None:
