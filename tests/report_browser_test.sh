@@ -292,7 +292,7 @@ browse() {
     local name=$1 file=$2 out=$T/browser/$1 rc=0 shot=()
     [ $# -ge 3 ] && shot=(--hide-scrollbars "--screenshot=$3" --window-size=1280,2400)
     mkdir -p "$T/browser"
-    timeout 90 "$CHROME" "${CHROME_FLAGS[@]}" --user-data-dir="$T/profile" "${shot[@]}" \
+    timeout 45 "$CHROME" "${CHROME_FLAGS[@]}" --user-data-dir="$T/profile" "${shot[@]}" \
         --log-net-log="$out.net.json" --dump-dom "file://$file" > "$out.dom" 2> "$out.err"
     rc=$?
     [ $rc -eq 0 ] || { echo "  chromium exited with $rc (stderr in $out.err)"; tail -5 "$out.err"; return 1; }
