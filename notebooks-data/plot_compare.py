@@ -43,7 +43,8 @@ GAP_CEILING = 1e2
 MARK_STEP = 0.11  # markers along a line every 11 % of the axes' diagonal
 MAX_LINES = 8  # more tuners than this: small multiples, one panel per family
 
-CONTEXT = {"color": "0.82", "linewidth": 0.6, "linestyle": "-", "zorder": 0.5}
+# The other tuners behind a family's panel: grey and rasterized (cheap in PDF and SVG).
+CONTEXT = {"color": "0.82", "linewidth": 0.6, "linestyle": "-", "zorder": 0.5, "rasterized": True}
 
 
 def _markevery(tuner):
@@ -224,7 +225,8 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
                                           GAP_FLOOR, GAP_CEILING, pad=1.4)
         if limits:
             ax.set_ylim(*limits)
-        ax.grid(which="minor", alpha=0.1)
+        if not by_family:  # small panels: major grid lines only
+            ax.grid(which="minor", alpha=0.1)
     title = lambda p: problem_title(p, dims.get(p) if len(dims) else None, config)
     if one:
         fig.suptitle(title(problems[0]), fontsize=8)
