@@ -23,6 +23,7 @@
    instances, experiments per gain; `compare`: repetitions, budget) are this build's.
 """
 import gzip
+import io
 import json
 import os
 import re
@@ -32,6 +33,8 @@ import tempfile
 import time
 import tomllib
 from pathlib import Path
+
+import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -54,6 +57,17 @@ def expect(cond, text):
 
 def close(a, b, rel):
     return abs(a - b) <= rel * max(abs(a), abs(b))
+
+
+def untimed(name, data):
+    """A compare's file without what measures time: runs.csv's wall_s and experiment_s columns,
+    SUMMARY.md's "time outside experiments" cells."""
+    if name == "runs.csv":
+        frame = pd.read_csv(io.BytesIO(data)).drop(columns=["wall_s", "experiment_s"])
+        return frame.to_csv(index=False).encode()
+    if name == "SUMMARY.md":
+        return re.sub(rb" [\d.]+ % \|$", b" |", data, flags=re.M)
+    return data
 
 
 def main(binary):
@@ -199,6 +213,8 @@ def main(binary):
                     if f in ("SUMMARY.md", "REPORT.md"):  # line 3: date, commit, wall time
                         fresh = b"\n".join(fresh.split(b"\n")[3:])
                         kept = b"\n".join(kept.split(b"\n")[3:])
+                    if name == "paper-sota":  # runs made now: their times are this run's
+                        fresh, kept = untimed(f, fresh), untimed(f, kept)
                     expect(fresh == kept, f"{spec['folder']}/{sub}/{f} is not what this build makes "
                            f"(rerun: /usr/bin/python3 scripts/readme_numbers.py --rerun {name})")
                 print(f"readme_numbers: {name} {sub} rerun and compared ({time.time() - t0:.1f} s)")
