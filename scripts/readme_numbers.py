@@ -380,7 +380,8 @@ Made by
 ```
 
 (`scripts/readme_numbers.py --rerun suite-default` reruns it into a temporary folder and
-replaces the committed files). Ranking cells: the area under the recommendation's runtime ECDF
+replaces the committed files; the script writes every block of README.md marked `generated`, and
+ctest `readme_numbers` fails when a block, a committed file or this build disagree). Ranking cells: the area under the recommendation's runtime ECDF
 pooled over the scope, and the 95 % rank interval from resampling base instances (bold: the
 interval reaches rank 1); — the tuner did not run every problem of the scope ({', '.join(f'`{t}`' for t in not_all)}
 tune only {', '.join(f'`{p}`' for p in not_all_problems)}, so {n_all} tuners are ranked over all
