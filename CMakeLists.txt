@@ -95,4 +95,16 @@ if(TUNEBENCH_BUILD_TESTS)
   # plotting.save_all: parallel figures are the serial bytes; reuse only while nothing changed.
   add_test(NAME figures COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/figures_test.py)
   set_tests_properties(figures PROPERTIES SKIP_RETURN_CODE 77)
+  # report.html (notebooks-data/report.py) of a compare, a sweep and a reproduction, opened in
+  # headless Chromium: renders without console errors, holds every figure and table; keeps a
+  # screenshot in the build folder. Skipped (77) without chromium.
+  add_test(NAME report_browser
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/report_browser_test.sh $<TARGET_FILE:tunebench>
+                   ${PROJECT_BINARY_DIR}/report-artefacts)
+  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The README's and docs' result numbers are the committed result files' (generated blocks), and
+  # those were made by this build's tuner set and suite.
+  add_test(NAME readme_numbers
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/readme_numbers_test.py
+                   $<TARGET_FILE:tunebench>)
 endif()

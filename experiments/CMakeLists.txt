@@ -1,12 +1,14 @@
 # experiments/: configuration, result files and the `tunebench` command-line program.
 add_library(tunebench_experiments
   config/config.cc
+  config/suggest.cc
   setup/setup.cc
   io/atomic_file.cc
   io/figures.cc
   io/manifest.cc
   io/trace_csv.cc
   io/gzip.cc
+  io/progress.cc
   commands/compare.cc
   commands/compare_controllers.cc
   commands/gradient.cc
@@ -15,6 +17,8 @@ add_library(tunebench_experiments
   commands/tuners.cc
   commands/reference.cc
   commands/program.cc
+  commands/report.cc
+  commands/flags.cc
   studies/compare_controllers.cc
   studies/coco.cc
   studies/compare_report.cc

@@ -14,6 +14,7 @@
 #include <glog/logging.h>
 
 #include "experiments/commands/commands.h"
+#include "experiments/commands/flags.h"
 #include "experiments/config/config.h"
 #include "experiments/io/atomic_file.h"
 
@@ -97,6 +98,7 @@ int main(int argc, char** argv) {
   tunebench::RegisterGradientCommand(app, &exit_code);
   tunebench::RegisterEvaluateCommand(app, &exit_code);
   tunebench::RegisterInstanceCommand(app, &exit_code);
+  tunebench::RegisterReportCommand(app, &exit_code);
   app.set_version_flag("--version", tunebench::VersionText());
   MakeRangeMessagesReadable(app);
   RejectEmptyValues(app);
@@ -106,6 +108,15 @@ int main(int argc, char** argv) {
       return tunebench::kExitBadInput;
     }
     app.parse(argc, argv);
+  } catch (const CLI::ExtrasError& e) {
+    // "The following arguments were not expected: 10 --budjet" becomes the flag that was typed
+    // and the nearest one the command has.
+    if (const std::string hint = tunebench::SuggestFlag(app, argc, argv); !hint.empty()) {
+      std::cerr << "tunebench: error: " << hint << "\n";
+      return tunebench::kExitBadInput;
+    }
+    app.exit(e);
+    return tunebench::kExitBadInput;
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : tunebench::kExitBadInput;

@@ -3,6 +3,7 @@ add_library(tunebench_lib
   core/random.cc
   components/components.cc
   components/serial_arms.cc
+  model/mechanical_system.cc
   model/two_link_manipulator.cc
   model/two_link_constraints.cc
   model/uncertainty.cc

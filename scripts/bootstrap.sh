@@ -20,6 +20,8 @@ PACKAGES=(
   # python/: the `tunebench` Python module (pybind11, NumPy); examples/ and their tests drive it
   # from SciPy and Optuna; zlib compresses compare's per-experiment table
   pybind11-dev python3-pybind11 python3-dev python3-numpy python3-scipy python3-optuna zlib1g-dev
+  # tests/report_browser_test.sh opens report.html in headless Chromium (skipped without it)
+  chromium
   # tests/slurm_test.sh starts its own single-node cluster from these (no system service is used)
   slurmctld slurmd slurm-client munge
 )

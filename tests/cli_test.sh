@@ -189,7 +189,7 @@ check "unknown problem: nothing written" test ! -e "$WORK/cmpbad"
 check "tuner of the wrong dimension: exit 2, before anything" test $? -eq 2 -a ! -e "$WORK/cmpbad"
 "$BIN" compare --tuners nosuch --out "$WORK/cmpbad" > /dev/null 2> "$WORK/err.txt"
 check "unknown tuner: exit 2" test $? -eq 2
-check "unknown tuner named by its flag's key" grep -q "compare.tuners' = \"nosuch\"" "$WORK/err.txt"
+check "unknown tuner named by the flag typed" grep -q "^--tuners: 'nosuch' is not a tuner" "$WORK/err.txt"
 check "unknown tuner: nothing written" test ! -e "$WORK/cmpbad"
 
 # sweep: run ids, shards that partition the list, thread-count independence, resume, Slurm,
@@ -305,6 +305,32 @@ check "--version names Ceres" grep -q '"ceres"' "$WORK/version.txt"
 "$BIN" simulat > /dev/null 2> "$WORK/err.txt"
 check "mistyped command: exit 2" test $? -eq 2
 check "mistyped command: nearest suggested" grep -q "did you mean 'simulate'" "$WORK/err.txt"
+# Typos get the nearest name: flags (named as typed), config keys and tables, tuner names.
+"$BIN" compare --budjet 10 --out "$WORK/typo" > /dev/null 2> "$WORK/err.txt"
+check "mistyped flag: exit 2" test $? -eq 2
+check "mistyped flag: named as typed, nearest suggested" grep -q "unknown flag '--budjet' for 'compare'; did you mean '--budget'?" "$WORK/err.txt"
+check "mistyped flag: nothing written" test ! -e "$WORK/typo"
+printf 'tuner.budjet = 3\n' > "$WORK/typo_key.toml"
+"$BIN" tune --config "$WORK/typo_key.toml" --out "$WORK/typo" > /dev/null 2> "$WORK/err.txt"
+check "mistyped config key: nearest suggested" grep -q "unknown config key 'tuner.budjet' = 3 (did you mean 'tuner.budget'?)" "$WORK/err.txt"
+printf '[controler]\nkind = "arc"\n' > "$WORK/typo_table.toml"
+"$BIN" tune --config "$WORK/typo_table.toml" --out "$WORK/typo" > /dev/null 2> "$WORK/err.txt"
+check "mistyped table: nearest suggested" grep -q "(did you mean 'controller'?)" "$WORK/err.txt"
+"$BIN" tune --tuner cmaes --out "$WORK/typo" > /dev/null 2> "$WORK/err.txt"
+check "tuner named by a part of its name: suggested" grep -q "^--tuner: 'cmaes' is not a tuner (did you mean 'pagmo-cmaes'?)" "$WORK/err.txt"
+"$BIN" simulate --controller robst > /dev/null 2> "$WORK/err.txt"
+check "mistyped controller: suggested" grep -q "^--controller: 'robst' is not a controller (did you mean 'robust'?)" "$WORK/err.txt"
+check "mistyped things: nothing written" test ! -e "$WORK/typo"
+"$BIN" tune --controller nominal --tuner nlopt-ln_bobyqa --out "$WORK/typo" > /dev/null 2> "$WORK/err.txt"
+check "a controller without gains: says so" grep -q 'controller.kind = "nominal" has no gains to tune' "$WORK/err.txt"
+printf '[scenario.uncertainty]\nkind = "constant"\n[scenario.uncertainty.constant]\noffsets = [-5, 0]\n' > "$WORK/negative_mass.toml"
+"$BIN" simulate --config "$WORK/negative_mass.toml" > /dev/null 2> "$WORK/err.txt"
+check "a negative true mass: exit 2" test $? -eq 2
+check "a negative true mass: named" grep -q "m1 = -4 kg (nominal 1 kg): expected a positive mass" "$WORK/err.txt"
+mkdir -p "$WORK/not_a_run"
+"$BIN" rerun "$WORK/not_a_run" > /dev/null 2> "$WORK/err.txt"
+check "rerun of a folder that is no run: exit 2" test $? -eq 2
+check "rerun of a folder that is no run: says so" grep -q "is not a run folder" "$WORK/err.txt"
 
 # Any controller, any number of gains.
 "$BIN" simulate --controller arc --kp 10 > /dev/null 2> "$WORK/err.txt"

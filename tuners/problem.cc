@@ -58,6 +58,18 @@ bool GainBox::Contains(const GainVector& rho) const {
          (rho.array() <= upper.array()).all();
 }
 
+std::vector<std::string> GainBox::NearBounds(const GainVector& rho, double fraction) const {
+  std::vector<std::string> near;
+  if (rho.size() != lower.size()) return near;
+  const GainVector x = ToSearch(rho, true), lo = SearchLower(true), hi = SearchUpper(true);
+  for (int i = 0; i < size(); ++i) {
+    const double slack = fraction * (hi[i] - lo[i]);
+    if (x[i] - lo[i] <= slack) near.push_back(fmt::format("{} at its lower bound {:.4g}", name(i), lower[i]));
+    else if (hi[i] - x[i] <= slack) near.push_back(fmt::format("{} at its upper bound {:.4g}", name(i), upper[i]));
+  }
+  return near;
+}
+
 bool GainBox::IsValid(std::string* error) const {
   if (lower.size() != upper.size() || lower.size() == 0) {
     *error = fmt::format("gain box has {} lower and {} upper bounds: expected equal, non-zero sizes",

@@ -44,6 +44,9 @@ struct GainBox {
   GainVector FromSearch(const GainVector& x, bool log) const;
   GainVector SearchLower(bool log) const { return ToSearch(lower, log); }
   GainVector SearchUpper(bool log) const { return ToSearch(upper, log); }
+  // The gains of ρ within `fraction` of the box's width (in log space for log-scale gains) of a
+  // bound, as "name at its lower bound 1" — a tuned result there may want a wider box.
+  std::vector<std::string> NearBounds(const GainVector& rho, double fraction = 0.01) const;
 };
 
 // What produces a trace from ρ: the simulated closed loop, or a test stand-in.

@@ -30,6 +30,8 @@ void RegisterGradientCommand(CLI::App& app, int* exit_code);
 // Outside tuners (experiments/external/): evaluate, instance
 void RegisterEvaluateCommand(CLI::App& app, int* exit_code);
 void RegisterInstanceCommand(CLI::App& app, int* exit_code);
+// report DIR: report.html of a study folder
+void RegisterReportCommand(CLI::App& app, int* exit_code);
 // tune, sweep, merge, rerun
 void RegisterSweepCommands(CLI::App& app, int* exit_code);
 

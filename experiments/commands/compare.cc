@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/commands/commands.h"
+#include "experiments/commands/flags.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
@@ -70,7 +71,8 @@ void AddCompareOptions(CLI::App* cmd, CompareFlags* flags) {
   cmd->add_option("--problems", options.problems, "named problems (`tunebench problems`)")->delimiter(',');
   cmd->add_option("--instances", flags->instances, "instances of each problem, e.g. 1-5 or 1,3 (default: the suite's, or 1)");
   cmd->add_option("--tuners", flags->tuners, "tuner names (overrides compare.tuners; default: every tuner that fits)")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(TunerName());
   cmd->add_option("--repetitions", flags->repetitions, "overrides compare.repetitions")
       ->check(CLI::Range(1, kMaxCompareRepetitions));
   cmd->add_option("--budget", flags->budget, "overrides compare.budget (experiments per run) and a suite's "
@@ -371,7 +373,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
     const StudySetup setup = BuildSetup(config);
     const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
                                             setup.gains.box, *points, ResolveThreads(*threads, "landscape"),
-                                            TerminalProgress("landscape"));
+                                            ReportProgress("landscape", *points * *points));
     const std::filesystem::path dir = *out;
     WriteFileAtomically(dir / "landscape.csv", [&](std::ostream& s) { WriteLandscapeCsv(land, s); });
     nlohmann::json result = NewManifest("landscape");

@@ -86,11 +86,14 @@ int RunComparison(const CompareFlags& flags) {
   manifest["finished"] = UtcNow();
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");
   for (const auto& m : result.metrics) {
-    std::cout << fmt::format("  {:20s} {:10s} RMS |θ1+θ2| {:.4g} (late {:.4g}), peak τ {:.4g}, energy {:.4g}\n",
+    std::cout << fmt::format("  {:20s} {:10s} RMS |θ1+θ2| {:.4g} rad (late {:.4g} rad), peak τ {:.4g} N·m, "
+                             "energy ∫‖τ‖²dt {:.4g} N²·m²·s\n",
                              m.label, m.outcome, m.rms_error, m.rms_error_late,
                              *std::max_element(m.peak_tau.begin(), m.peak_tau.end()), m.energy);
   }
-  std::cout << "  figures: " << figures << "\n  report: " << (out / "COMPARISON.md").string() << "\n";
+  // The plotting script has said what it drew; only a failure to draw is repeated here.
+  if (figures != "drawn" && flags.figures) std::cout << "  figures " << figures << "\n";
+  std::cout << "  report: " << (out / "COMPARISON.md").string() << "\n";
   return kExitOk;
 }
 

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/commands/commands.h"
+#include "experiments/commands/flags.h"
 #include "experiments/config/config.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/manifest.h"
@@ -193,7 +194,8 @@ void RegisterSimulateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--lambda", flags->lambda,
                   "effort weight λ >= 0 of J, or \"calibrated\" (overrides cost.lambda)");
   cmd->add_option("--controller", flags->controller,
-                  "controller: robust | nominal | arc (overrides controller.kind)");
+                  "controller: robust | nominal | arc (overrides controller.kind)")
+      ->check(ControllerName());
   cmd->add_option("--out", flags->out,
                   "write the per-sample trace to this CSV file, and a manifest (config, "
                   "versions, result) beside it as <name>.manifest.json");

@@ -11,6 +11,7 @@
 #include <fmt/ranges.h>
 
 #include "experiments/commands/commands.h"
+#include "experiments/commands/flags.h"
 #include "experiments/io/atomic_file.h"
 #include "experiments/io/figures.h"
 #include "experiments/setup/threads.h"
@@ -20,24 +21,6 @@
 namespace tunebench {
 namespace {
 
-// An integer flag in [lo, hi], with a message a person can read ("must be an integer >= 0"),
-// not CLI11's range with a 309-digit maximum.
-CLI::Validator IntegerIn(long lo, long hi) {
-  const std::string expected = hi == std::numeric_limits<long>::max()
-                                   ? fmt::format("an integer >= {}", lo)
-                                   : fmt::format("an integer in [{}, {}]", lo, hi);
-  return CLI::Validator(
-      [lo, hi, expected](std::string& input) -> std::string {
-        long value = 0;
-        const auto [end, error] = std::from_chars(input.data(), input.data() + input.size(), value);
-        if (input.empty() || error != std::errc() || end != input.data() + input.size() ||
-            value < lo || value > hi) {
-          return fmt::format("'{}' is invalid: must be {}", input, expected);
-        }
-        return "";
-      },
-      expected);
-}
 
 // --shard K/N, else the Slurm job-array variables, else 0/1.
 void ResolveShard(const std::optional<std::string>& text, int* shard, int* num_shards) {
@@ -66,9 +49,10 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
         "tune", "One tuning run (tuner.kind on the configured controller's gains, from ρ0) into a "
                 "run folder.");
     cmd->add_option("--config", *config_path, "TOML config")->check(CLI::ExistingFile);
-    cmd->add_option("--tuner", *tuner, "overrides tuner.kind (see `tunebench tuners`)");
+    cmd->add_option("--tuner", *tuner, "overrides tuner.kind (see `tunebench tuners`)")->check(TunerName());
     cmd->add_option("--controller", *controller,
-                    "overrides controller.kind: robust | arc (its gains kappa, k1, k2, epsilon)");
+                    "overrides controller.kind: robust | arc (its gains kappa, k1, k2, epsilon)")
+        ->check(ControllerName());
     cmd->add_option("--budget", *budget, "overrides tuner.budget (experiments, <= 1000000)")
         ->check(IntegerIn(1, 1000000));
     cmd->add_option("--max-iterations", *iterations,
@@ -97,6 +81,12 @@ void RegisterTuneCommand(CLI::App& app, int* exit_code) {
       std::cout << fmt::format("{}: {} after {} experiments, best J = {:.6g} at {}\n  {}\n  run folder: {}\n",
                                r.tuner, r.reason, r.experiments, r.best_J, fmt::join(best, ", "),
                                r.message, dir);
+      if (!r.near_bounds.empty()) {
+        std::cerr << fmt::format("tunebench tune: warning: the best gains end on the box's edge "
+                                 "(within 1 % of its log-width): {}; the optimum may lie beyond "
+                                 "it (widen tuner.gains.lower / tuner.gains.upper)\n",
+                                 fmt::join(r.near_bounds, "; "));
+      }
       *exit_code = r.reason == "failure" ? kExitRunFailed : kExitOk;
     });
   }
@@ -163,11 +153,13 @@ void RegisterMergeCommand(CLI::App& app, int* exit_code) {
     auto dirs = std::make_shared<std::vector<std::string>>();
     auto out = std::make_shared<std::string>();
     auto options = std::make_shared<MergeOptions>();
+    auto no_report = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
         "merge", "Combine run folders (of one or many shards) into tidy CSVs. Every run folder is "
                  "checked first; exit 3 (nothing written) when any is damaged or incomplete.");
     cmd->add_option("DIRS", *dirs, "sweep output folders (each with runs/)")->required();
     cmd->add_option("--out", *out, "where to write runs.csv, experiments.csv, iterations.csv (default: the first DIR)");
+    cmd->add_flag("--no-report", *no_report, "do not write report.html (tunebench report DIR writes it later)");
     cmd->add_flag("--skip-damaged", options->skip_damaged,
                   "merge the undamaged runs anyway (the damaged ones are still listed; exit 0)");
     cmd->callback([=] {
@@ -187,6 +179,11 @@ void RegisterMergeCommand(CLI::App& app, int* exit_code) {
                                r.merged, target,
                                r.failed.empty() ? std::string()
                                                 : fmt::format(" ({} failed runs not merged)", r.failed.size()));
+      // The study's page, last, so it holds the merged tables (it prints "report: <path>").
+      if (!*no_report) {
+        const std::string report = WriteHtmlReport(target);
+        if (report != "written") std::cout << "  report.html: " << report << "\n";
+      }
       *exit_code = kExitOk;
     });
   }

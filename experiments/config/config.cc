@@ -1,4 +1,5 @@
 #include "experiments/config/config.h"
+#include "experiments/config/suggest.h"
 
 #include <algorithm>
 #include <cmath>
@@ -218,8 +219,15 @@ class TomlReader {
             siblings.push_back("[" + section + "]");
           }
         }
-        throw ConfigError(fmt::format("{}: unknown config key '{}' = {}: expected one of {}",
+        // The nearest sibling key or table to a typo ('tuner.budjet', '[controler]').
+        std::vector<std::string> plain;
+        for (const std::string& sibling : siblings) {
+          plain.push_back(sibling.front() == '[' ? sibling.substr(1, sibling.size() - 2) : sibling);
+        }
+        const std::string nearest = NearestName(path, plain);
+        throw ConfigError(fmt::format("{}: unknown config key '{}' = {}{}: expected one of {}",
                                       source_, ShortenForMessage(path), NodeRepr(node),
+                                      nearest.empty() ? "" : fmt::format(" (did you mean '{}'?)", nearest),
                                       fmt::join(siblings, ", ")));
       }
     }
@@ -354,7 +362,10 @@ void RequireOneOf(const std::string& key, const std::string& value,
   }
   std::vector<std::string> quoted;
   for (const auto& a : allowed) quoted.push_back("\"" + a + "\"");
-  Fail(key, "\"" + value + "\"", "one of " + fmt::format("{}", fmt::join(quoted, ", ")));
+  const std::string nearest = NearestName(value, allowed);
+  Fail(key, "\"" + value + "\"",
+       "one of " + fmt::format("{}", fmt::join(quoted, ", ")) +
+           (nearest.empty() ? "" : fmt::format(" — did you mean \"{}\"?", nearest)));
 }
 
 void RequirePositive(const std::string& key, double v) {

@@ -248,4 +248,16 @@ std::string DrawFigures(const std::string& script, const std::string& folder,
   return RunPlottingScript(path, folder, figure_cache);
 }
 
+std::string WriteHtmlReport(const std::string& folder) {
+  const std::string drawn = DrawFigures("report.py", folder);
+  if (drawn == "drawn") return "written";
+  // DrawFigures' reasons, said of a page rather than of figures.
+  constexpr std::string_view kNotDrawn = "not drawn";
+  std::string why = drawn;
+  if (why.rfind(kNotDrawn, 0) == 0) why.replace(0, kNotDrawn.size(), "not written");
+  const std::size_t script = why.find("the plotting script");
+  if (script != std::string::npos) why.replace(script, 19, "report.py");
+  return why;
+}
+
 }  // namespace tunebench

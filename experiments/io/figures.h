@@ -24,6 +24,12 @@ namespace tunebench {
 std::string DrawFigures(const std::string& script, const std::string& folder,
                         const std::string& figure_cache = "");
 
+// Writes <folder>/report.html — every table, figure (inline SVG), the set-up and versions of a
+// compare, sweep (merged) or reproduction folder in one self-contained page — with
+// notebooks-data/report.py, found and run as DrawFigures runs its scripts. The script prints
+// "report: <path>"; returns "written", or why not (as DrawFigures does).
+std::string WriteHtmlReport(const std::string& folder);
+
 // How a program started by RunProgram ended.
 struct ProgramStatus {
   bool started = false;   // false: it could not be started (error says why)

@@ -225,6 +225,12 @@ std::unique_ptr<Tuner> MakeTuner(const std::string& name, const Config& config,
 std::unique_ptr<Tuner> MakeTunerFor(const std::string& name, const Config& config,
                                     const GainBox& box, const std::string& key) {
   auto tuner = MakeTuner(name, config, key);
+  if (box.size() == 0) {
+    throw ConfigError(fmt::format(
+        "controller.kind = \"{}\" has no gains to tune (tunebench simulate --controller {} "
+        "--print-gains): tune a controller with gains, e.g. \"robust\" or \"arc\"",
+        config.controller.kind, config.controller.kind));
+  }
   std::string error;
   if (!tuner->Accepts(box, &error)) {
     throw ConfigError(fmt::format("tuner '{}' cannot tune this problem: {}", name, error));

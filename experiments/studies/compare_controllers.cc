@@ -149,12 +149,17 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
                    "reconstruction, docs/arc.md; κ = {}, k1 = {}, k2 = {}, α̂(0) = {}, ε = {}), "
                    "and the nominal Udwadia–Kalaba controller, on the same scenario. Errors are "
                    "of the constraint value θ1 + θ2 (desired 0); \"late\" is the last quarter "
-                   "of the period; energy is ∫‖τ‖² dt.\n\n",
+                   "of the period; energy is ∫‖τ‖² dt (N²·m²·s).\n\n",
                    Gains(result.rho_untuned), Gains(result.rho_tuned), result.tuned_how,
                    config.controller.options.Table<ArcController::Options>("arc").kappa, config.controller.options.Table<ArcController::Options>("arc").k1, config.controller.options.Table<ArcController::Options>("arc").k2,
                    config.controller.options.Table<ArcController::Options>("arc").alpha0, config.controller.options.Table<ArcController::Options>("arc").epsilon)
-    << "| controller | outcome | RMS err | peak err | RMS err late | peak err late | RMS τ1 | peak τ1 | RMS τ2 | peak τ2 | energy |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    << "| controller | outcome | RMS err [rad] | peak err [rad] | RMS err late [rad] | peak err late [rad]";
+  // One pair of torque columns per joint (the table is as wide as the arm).
+  const std::size_t joints = result.metrics.empty() ? 0 : result.metrics.front().rms_tau.size();
+  for (std::size_t j = 0; j < joints; ++j) r << fmt::format(" | RMS τ{0} [N·m] | peak τ{0} [N·m]", j + 1);
+  r << " | energy [N²·m²·s] |\n|---|---|---|---|---|---";
+  for (std::size_t j = 0; j < joints; ++j) r << "|---|---";
+  r << "|---|\n";
   for (const auto& m : result.metrics) {
     r << fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g}", m.legend, m.outcome,
                      m.rms_error, m.peak_error, m.rms_error_late, m.peak_error_late);
@@ -168,7 +173,7 @@ std::string ComparisonMarkdown(const ComparisonResult& result, const Config& con
                    tuned.rms_error_late, 100 * tuned.rms_error_late / initial, initial, removes.text)
     << fmt::format("| ARC cannot remove the error in one period | ARC late RMS {:.4g} rad ({:.0f} % of the initial) | {} |\n",
                    arc_m.rms_error_late, 100 * arc_m.rms_error_late / initial, arc_keeps.text)
-    << fmt::format("| ARC's torques are larger than the tuned controller's (peak torque) | peak {:.4g} vs {:.4g} N·m; energy {:.4g} vs {:.4g} ({:.3g} ×) | {} |\n",
+    << fmt::format("| ARC's torques are larger than the tuned controller's (peak torque) | peak {:.4g} vs {:.4g} N·m; energy {:.4g} vs {:.4g} N²·m²·s ({:.3g} ×) | {} |\n",
                    max_of(arc_m.peak_tau), max_of(tuned.peak_tau), arc_m.energy, tuned.energy,
                    arc_m.energy / tuned.energy, arc_peak.text)
     << fmt::format("| the untuned controller has larger peak torques than the tuned one | {:.4g} vs {:.4g} N·m | {} |\n\n",

@@ -367,8 +367,15 @@ void WriteCompareResults(const CompareResult& result, const Config& config,
   manifest["figures"] = figures;
   manifest["finished"] = UtcNow();
   WriteFileAtomically(out / "manifest.json", manifest.dump(2) + "\n");
-  std::cout << fmt::format("  done in {:.1f} s; figures: {}; summary: {}\n", result.wall_seconds,
-                           figures, (out / "SUMMARY.md").string());
+  // The plotting script has said what it drew; only a failure to draw is repeated here.
+  std::cout << fmt::format("  done in {:.1f} s; summary: {}{}\n", result.wall_seconds,
+                           (out / "SUMMARY.md").string(),
+                           figures == "drawn" || !options.figures ? "" : "; figures " + figures);
+  // Last, so the page holds every file above (it prints "report: <path>").
+  if (options.figures) {
+    const std::string report = WriteHtmlReport(out.string());
+    if (report != "written") std::cout << "  report.html: " << report << "\n";
+  }
 }
 
 }  // namespace tunebench

@@ -171,7 +171,7 @@ void ChooseTuners(const Config& config, CompareResult* result) {
 // The fixed scale of every instance: the shipped reference (noise variants share their base
 // problem's), or a local campaign cached in the truth folder.
 void References(CompareResult* result, const CompareOptions& options) {
-  const ProgressCallback progress = TerminalProgress("references");
+  const ProgressCallback progress = ReportProgress("references", static_cast<int>(result->instances.size()));
   int done = 0;
   for (CompareInstance& inst : result->instances) {
     std::string note;
@@ -226,7 +226,7 @@ void RunJobs(const JobList& list, const CompareOptions& options, CompareResult* 
   result->shard_jobs = mine;
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(result->threads));
-  const ProgressCallback progress = TerminalProgress("runs");
+  const ProgressCallback progress = ReportProgress("runs", static_cast<int>(mine.size()));
   std::atomic<int> finished{0};
   std::mutex print;
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t m) {

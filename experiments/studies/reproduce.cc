@@ -192,7 +192,7 @@ ReproductionResult ComputeReproduction(const Config& config, const ReproduceOpti
   std::string note;
   bool cached = false;
   r.landscape = CachedLandscape(setup, options.grid_points, options.truth_dir, r.threads,
-                                /*refresh=*/false, &note, TerminalProgress("landscape"), &cached);
+                                /*refresh=*/false, &note, ReportProgress("landscape"), &cached);
   if (!note.empty()) std::cout << "  " << note << "\n";
   std::cout << fmt::format("  landscape: {} × {} grid on the gain box, {}\n", options.grid_points,
                            options.grid_points,
@@ -424,10 +424,17 @@ void WriteReproduction(const ReproductionResult& r, const ReproduceOptions& opti
   const auto& tr = r.runs[0].summary.trace;
   std::cout << fmt::format(
       "  J: {:.4f} → {:.4f} (8) → {:.4f} (50); ρ8 = [{:.4f}, {:.4f}]; J* = {:.4g} at [{:.4g}, "
-      "{:.4g}]\n  figures: {}\n  report: {}\n",
+      "{:.4g}]\n{}  REPORT.md: {}\n",
       tr[0].J, tr.size() > 8 ? tr[8].J : NAN, tr.size() > 50 ? tr[50].J : NAN, r.rho8[0],
-      r.rho8[1], r.landscape.best_J, r.landscape.best_rho[0], r.landscape.best_rho[1], figures,
+      r.rho8[1], r.landscape.best_J, r.landscape.best_rho[0], r.landscape.best_rho[1],
+      // The plotting script has said what it drew; only a failure to draw is repeated here.
+      figures == "drawn" || !options.figures ? "" : "  figures " + figures + "\n",
       (out / "REPORT.md").string());
+  // Last, so the page holds every file above; the script prints "report: <path>".
+  if (options.figures) {
+    const std::string html = WriteHtmlReport(out.string());
+    if (html != "written") std::cout << "  report.html: " << html << "\n";
+  }
 }
 
 int RunReproduce(const Config& config, const ReproduceOptions& options) {

@@ -37,19 +37,6 @@ void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out) {
   }
 }
 
-ProgressCallback TerminalProgress(const std::string& label) {
-  if (::isatty(STDOUT_FILENO) != 1) return {};
-  const auto start = std::chrono::steady_clock::now();
-  return [label, start](int done, int total) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double rate = done / std::max(elapsed, 1e-9);
-    std::cout << fmt::format("\r  {}: {}/{}, {:.0f}/s, {:.0f} s left   ", label, done, total, rate,
-                             (total - done) / std::max(rate, 1e-9))
-              << (done == total ? "\n" : "") << std::flush;
-  };
-}
-
 namespace {
 
 // The grid, in parallel (tuners/batch.h): each point writes only its own slot, so any thread count

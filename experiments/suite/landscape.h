@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "experiments/io/progress.h"  // ProgressCallback
 #include "tuners/problem.h"
 
 namespace tunebench {
@@ -35,8 +36,6 @@ CostParts EvaluateCostParts(const ExperimentRunner& runner, const GainVector& rh
 // landscape.csv: <gain 1>, <gain 2>, J, J_tracking, J_effort.
 void WriteLandscapeCsv(const Landscape& landscape, std::ostream& out);
 
-// Called with (grid points done, total) as the grid fills, from one thread at a time.
-using ProgressCallback = std::function<void(int done, int total)>;
 
 // `points` per axis (3 … 2000); `threads` workers (0: all cores, 1: this thread only; results do
 // not depend on it: the polish tries its moves `threads` at a time but takes the one-at-a-time
@@ -48,8 +47,5 @@ Landscape ComputeLandscape(const ExperimentRunner& runner, double lambda, const 
 // Central differences of J at ρ with relative step h (2n experiments, a batch on `threads`).
 GainVector FiniteDifferenceGradient(const ExperimentRunner& runner, double lambda,
                                     const GainVector& rho, double h, int threads = 1);
-
-// A progress line on a terminal ("\r  label: done/total ...") and nothing in logs.
-ProgressCallback TerminalProgress(const std::string& label);
 
 }  // namespace tunebench

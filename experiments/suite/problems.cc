@@ -1,3 +1,4 @@
+#include "experiments/config/suggest.h"
 #include "experiments/suite/problems.h"
 
 #include <cmath>
@@ -267,8 +268,8 @@ const BenchmarkProblem& FindProblem(const std::string& name) {
     if (p.name == name) return p;
     names.push_back(p.name);
   }
-  throw ConfigError(fmt::format("problem '{}' is unknown: expected one of {} (`tunebench problems`)",
-                                name, fmt::join(names, ", ")));
+  throw ConfigError(fmt::format("problem '{}' is unknown: expected one of {} (`tunebench problems`){}",
+                                name, fmt::join(names, ", "), DidYouMean(name, names)));
 }
 
 int ProblemId(const std::string& name) {
@@ -324,8 +325,8 @@ SuiteSelection FindSuite(const std::string& name) {
     s.repetitions = 5;
     s.budget = 200;
   } else {
-    throw ConfigError(fmt::format("suite '{}' is unknown: expected one of {}", name,
-                                  fmt::join(SuiteNames(), ", ")));
+    throw ConfigError(fmt::format("suite '{}' is unknown: expected one of {}{}", name,
+                                  fmt::join(SuiteNames(), ", "), DidYouMean(name, SuiteNames())));
   }
   return s;
 }

@@ -490,7 +490,7 @@ InstanceReference ResolveReference(const std::string& problem, int instance, con
   ReferenceCampaignOptions options;
   options.grid_points = config.compare.grid_points;
   InstanceReference r = ComputeReference(
-      setup, options, threads, TerminalProgress(fmt::format("reference campaign for {} instance {}", problem, instance)));
+      setup, options, threads, ReportProgress(fmt::format("reference campaign for {} instance {}", problem, instance)));
   r.problem = problem;
   r.instance = instance;
   if (r.names != setup.gains.names) throw std::logic_error("reference: gain names");

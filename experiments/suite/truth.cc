@@ -348,7 +348,7 @@ GroundTruth CachedGroundTruth(const Config& config, const std::string& cache_dir
   if (!built) built.emplace(BuildSetup(clean));
   const StudySetup& setup = *built;
   const ProgressCallback shown =
-      progress ? progress : TerminalProgress(fmt::format("computing the ground truth ({})", key));
+      progress ? progress : ReportProgress(fmt::format("computing the ground truth ({})", key));
   Landscape land;
   const GroundTruth truth = ComputeGroundTruth(setup, threads, shown, &land);
   const bool grid = !land.grid.empty();

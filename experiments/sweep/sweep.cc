@@ -28,6 +28,7 @@
 #include <toml++/toml.h>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/progress.h"
 #include "experiments/setup/setup.h"
 #include "experiments/setup/threads.h"
 #include "experiments/sweep/tuning_run.h"
@@ -301,8 +302,6 @@ bool ValidStudyName(const std::string& name) {
   return true;
 }
 
-bool StdoutIsTerminal() { return ::isatty(STDOUT_FILENO) == 1; }
-
 void CheckStudyKeys(const toml::table& study, const std::string& path) {
   const std::set<std::string> known = {"name", "base", "repetitions", "seed", "config", "axes"};
   for (const auto& [k, node] : study) {
@@ -530,9 +529,8 @@ std::vector<const SweepRun*> RunsToDo(const std::vector<const SweepRun*>& mine, 
 struct SweepProgress {
   std::atomic<int> done{0}, failed{0}, elsewhere{0};
   std::mutex print;
-  bool show = false;  // the progress line, on a terminal only
   std::size_t total = 0;
-  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  ProgressCallback shown;  // empty: nothing shown (SweepOptions::progress off)
 };
 
 // A run that cannot even start (say, an ill-posed scenario) is recorded and the sweep goes on;
@@ -555,14 +553,7 @@ void RecordFailedRun(const SweepRun& run, const fs::path& out, const std::string
 
 void ShowProgress(SweepProgress* progress) {
   const int n = ++progress->done;
-  if (!progress->show) return;
-  std::lock_guard<std::mutex> lock(progress->print);
-  const double elapsed =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - progress->start).count();
-  const double rate = n / std::max(elapsed, 1e-9);
-  std::cout << fmt::format("\r  {}/{} runs, {:.2f} runs/s, {:.0f} s left   ", n, progress->total,
-                           rate, (progress->total - n) / rate)
-            << std::flush;
+  if (progress->shown) progress->shown(n, static_cast<int>(progress->total));
 }
 
 void SweepOneRun(const SweepRun& run, const fs::path& out, SweepProgress* progress) {
@@ -619,11 +610,10 @@ SweepReport RunSweep(const Study& study, const SweepOptions& options) {
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
                             static_cast<std::size_t>(threads));
   SweepProgress progress;
-  progress.show = options.progress && StdoutIsTerminal();
   progress.total = todo.size();
+  if (options.progress) progress.shown = ReportProgress("runs", static_cast<int>(todo.size()));
   tbb::parallel_for(std::size_t{0}, todo.size(),
                     [&](std::size_t i) { SweepOneRun(*todo[i], out, &progress); });
-  if (progress.show) std::cout << "\n";
   report.ran = progress.done - progress.elsewhere;
   report.skipped += progress.elsewhere;
   report.failed = progress.failed;
@@ -896,6 +886,33 @@ int MergeRuns(const std::vector<std::string>& dirs, const std::string& out_dir) 
 
 bool RerunAndCompare(const std::string& run_dir, std::string* report) {
   const fs::path dir = run_dir;
+  // A folder no run was ever written to (none of a run's files), or another command's result,
+  // is not a damaged run: say what it is.
+  {
+    std::error_code ec;
+    bool any = fs::exists(dir / "manifest.json", ec);
+    for (const std::string& file : kRunDataFiles) any = any || fs::exists(dir / file, ec);
+    if (!any) {
+      throw ConfigError(fmt::format("rerun: '{}' is not a run folder: it holds none of a run's "
+                                    "files (manifest.json, {}); rerun takes a folder written by "
+                                    "`tunebench tune` or a sweep's runs/<id>",
+                                    ShortenForMessage(run_dir), fmt::join(kRunDataFiles, ", ")));
+    }
+    try {
+      const nlohmann::json m = nlohmann::json::parse(ReadRegularFile(dir / "manifest.json", 1u << 20, "run manifest"));
+      const std::string command = m.is_object() ? m.value("command", "") : "";
+      if (!command.empty() && command != "tune" && command != "sweep") {
+        throw ConfigError(fmt::format("rerun: '{}' is not a run folder: its manifest.json is of "
+                                      "`tunebench {}`; rerun takes a folder written by `tunebench "
+                                      "tune` or a sweep's runs/<id>",
+                                      ShortenForMessage(run_dir), ShortenForMessage(command)));
+      }
+    } catch (const ConfigError&) {
+      throw;
+    } catch (const std::exception&) {
+      // Unreadable or not JSON: InspectRun below names what is wrong with it.
+    }
+  }
   const RunInspection stored = InspectRun(run_dir);
   if (stored.state == RunInspection::State::kDamaged) {
     throw DamagedRunsError(fmt::format("rerun: the stored run '{}' is damaged: {}", run_dir, stored.problem),

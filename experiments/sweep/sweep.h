@@ -83,7 +83,7 @@ struct SweepOptions {
   std::string out_dir;       // default: notebooks-data/results/sweeps/<name>
   int shard = 0, num_shards = 1;
   int threads = 0;           // 0: all cores
-  bool progress = true;      // shown only on a terminal
+  bool progress = true;      // experiments/io/progress.h: a live line on a terminal, lines in logs
   bool wait = false;         // another sweep of the same shard holds the folder: wait, not fail
 };
 

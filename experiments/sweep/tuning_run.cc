@@ -313,6 +313,7 @@ TuningRunResult RunTuning(const Config& config, const std::string& run_dir, cons
   result.experiments = problem.experiments_used();
   result.best_J = problem.best_J();
   result.best_rho = problem.best_rho();
+  result.near_bounds = setup.gains.box.NearBounds(result.best_rho);
 
   const fs::path dir = run_dir;
   // A stale manifest must not vouch for the new files while they are being replaced.

@@ -34,6 +34,7 @@ struct TuningRunResult {
   int experiments = 0;
   double best_J = 0;
   GainVector best_rho;
+  std::vector<std::string> near_bounds;  // GainBox::NearBounds of best_rho: "kp at its upper bound 1000"
 };
 
 // Runs config.tuner.kind on the set-up of `config` (experiments/setup) from its ρ0 within

@@ -32,6 +32,12 @@ class MechanicalSystem {
   virtual int num_parameters() const = 0;  // size of p
   virtual ParameterVector nominal_parameters() const = 0;
   virtual std::vector<std::string> parameter_names() const = 0;
+  // Whether p can be the true plant's: "" if so, else why not, naming the parameter. By default
+  // every parameter is a mass (every system here: link masses, a payload): positive where the
+  // nominal one is, non-negative where the nominal one is 0 (an empty payload). The scenario
+  // checks the uncertainty's p(t) over the period with it, so `offsets = [-5, 0]` (a mass of
+  // −4 kg) is refused before any experiment runs.
+  virtual std::string ParameterProblem(const ParameterVector& p) const;
   // Column names of q in traces and CSV files ("theta1", ...).
   virtual std::vector<std::string> position_names() const = 0;
 

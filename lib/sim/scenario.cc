@@ -54,6 +54,22 @@ bool Scenario::IsValid(std::string* error) const {
     *error = fmt::format("scenario.period = {} is invalid: expected a finite number > 0", period);
     return false;
   }
+  // The true plant over the period: p(t) must be physical (no negative masses) at every sample
+  // the controller would see. 1 000 points over [0, T] cost microseconds.
+  {
+    const ParameterVector nominal = system->nominal_parameters();
+    ParameterVector p;
+    constexpr int kChecks = 1000;
+    for (int k = 0; k <= kChecks; ++k) {
+      const double t = period * k / kChecks;
+      uncertainty->TrueParameters(t, nominal, &p);
+      if (const std::string problem = system->ParameterProblem(p); !problem.empty()) {
+        *error = fmt::format("scenario.uncertainty ('{}') makes the true plant unphysical at t = "
+                             "{:.4g} s: {}", uncertainty->name(), t, problem);
+        return false;
+      }
+    }
+  }
   // The model at the initial state: M̄ positive definite, A of full row rank, Assumption 2.
   ConstraintValues cv;
   constraint->Evaluate(0.0, q0, qdot0, &cv);
