@@ -327,6 +327,14 @@ printf '[scenario.uncertainty]\nkind = "constant"\n[scenario.uncertainty.constan
 "$BIN" simulate --config "$WORK/negative_mass.toml" > /dev/null 2> "$WORK/err.txt"
 check "a negative true mass: exit 2" test $? -eq 2
 check "a negative true mass: named" grep -q "m1 = -4 kg (nominal 1 kg): expected a positive mass" "$WORK/err.txt"
+printf '[tuner.gains]\nupper = [3, 100]\nstart_lower = [1, 0.05]\nstart_upper = [3, 1]\n[controller.robust]\nkp = 2\n' > "$WORK/edge.toml"
+"$BIN" tune --config "$WORK/edge.toml" --tuner nlopt-ln_bobyqa --budget 30 --out "$WORK/edge" > /dev/null 2> "$WORK/err.txt"
+check "tuned gains on the box's edge: warned, naming the gain" grep -q "warning: the best gains end on the box's edge.*kp at its upper bound 3" "$WORK/err.txt"
+# In a log (stderr not a terminal) every stage says where it is: a start line, tenths, the end.
+"$BIN" compare --tuners random --budget 10 --repetitions 2 --no-figures --out "$WORK/progress" > "$WORK/out.txt" 2> "$WORK/err.txt"
+check "progress in logs: a stage's start" grep -q "^  runs: 0/2 started" "$WORK/err.txt"
+check "progress in logs: its end" grep -q "^  runs: 2/2 (100 %) after" "$WORK/err.txt"
+check "progress in logs: not in the results on stdout" bash -c "! grep -q 'started' '$WORK/out.txt'"
 mkdir -p "$WORK/not_a_run"
 "$BIN" rerun "$WORK/not_a_run" > /dev/null 2> "$WORK/err.txt"
 check "rerun of a folder that is no run: exit 2" test $? -eq 2
