@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/csv.h"
 #include "experiments/io/figures.h"
 #include "experiments/io/gzip.h"
 #include "experiments/io/manifest.h"
@@ -43,8 +44,10 @@ void WriteExperiments(const CompareResult& result, const fs::path& out) {
       if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
     }
   }
+  std::vector<std::string> header;  // a gain name from a URDF may hold a comma
+  for (const std::string& n : names) header.push_back(CsvField(n));
   std::string csv = fmt::format("problem,instance,tuner,repetition,experiment,{},J,J_clean,completed,injected\n",
-                                fmt::join(names, ","));
+                                fmt::join(header, ","));
   auto number = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : std::string("inf"); };
   for (const CompareRun& run : result.runs) {
     const CompareInstance& inst = result.instances[run.instance];

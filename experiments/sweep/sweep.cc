@@ -28,6 +28,7 @@
 #include <toml++/toml.h>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/csv.h"
 #include "experiments/io/progress.h"
 #include "experiments/setup/setup.h"
 #include "experiments/setup/threads.h"
@@ -495,14 +496,6 @@ std::optional<Shard> ShardFromSlurm(const std::function<const char*(const char*)
 }
 
 namespace {
-// A CSV field: quoted when it holds a comma, a quote or a line break.
-std::string CsvField(const std::string& text) {
-  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
-  std::string q = "\"";
-  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
 // The shard's runs that are not complete yet (resume). A damaged run is reported and counted
 // in report->redone; a run with no manifest yet simply never started.
 std::vector<const SweepRun*> RunsToDo(const std::vector<const SweepRun*>& mine, const fs::path& out,

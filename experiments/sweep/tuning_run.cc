@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/csv.h"
 #include "experiments/io/manifest.h"
 #include "experiments/setup/setup.h"
 #include "experiments/setup/setup.h"
@@ -22,25 +23,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A CSV field: quoted when it holds a comma, a quote or a line break (a gain name from a URDF).
-std::string CsvCell(const std::string& text) {
-  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
-  std::string q(1, '"');
-  for (char c : text) {
-    q.push_back(c);
-    if (c == '"') q.push_back('"');
-  }
-  q.push_back('"');
-  return q;
-}
-
 std::string Join(const std::vector<std::string>& names, const std::string& prefix = "") {
   std::string out;
   for (const std::string& n : names) {
     if (!out.empty()) out.push_back(',');
     std::string cell = prefix;
     cell.append(n);
-    out.append(CsvCell(cell));
+    out.append(CsvField(cell));
   }
   return out;
 }
