@@ -335,6 +335,9 @@ check "tuned gains on the box's edge: warned, naming the gain" grep -q "warning:
 check "progress in logs: a stage's start" grep -q "^  runs: 0/2 started" "$WORK/err.txt"
 check "progress in logs: its end" grep -q "^  runs: 2/2 (100 %) after" "$WORK/err.txt"
 check "progress in logs: not in the results on stdout" bash -c "! grep -q 'started' '$WORK/out.txt'"
+TMPDIR="$WORK/no such folder" "$BIN" rerun "$WORK/edge" > /dev/null 2> "$WORK/err.txt"
+check "rerun with an unusable TMPDIR: exit 2" test $? -eq 2
+check "rerun with an unusable TMPDIR: names it" grep -q "no folder for temporary files: TMPDIR = '$WORK/no such folder'" "$WORK/err.txt"
 mkdir -p "$WORK/not_a_run"
 "$BIN" rerun "$WORK/not_a_run" > /dev/null 2> "$WORK/err.txt"
 check "rerun of a folder that is no run: exit 2" test $? -eq 2
