@@ -144,6 +144,17 @@ def _grid(nrows, ncols, width, row_height, legend_h, sharey_rows=False, sharey_a
     return fig, axes, legend_ax
 
 
+def _wrapped(n, ncols, width, row_height, legend_h, **share):
+    """n panels in rows of ncols over a legend row (the unused cells of the last row hidden):
+    the figure, the n axes in reading order and the legend's axes."""
+    nrows = -(-n // ncols)
+    fig, grid_axes, legend_ax = _grid(nrows, ncols, width, row_height, legend_h, **share)
+    flat = [ax for row in grid_axes for ax in row]
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n], legend_ax
+
+
 def _finish_log_panels(axes_flat, ncols, n, xlabel):
     for i, ax in enumerate(axes_flat):
         if i + ncols < n:
@@ -175,12 +186,8 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
     one = by_family and len(problems) == 1  # one problem: a panel per family
     if one:
         ncols = min(3, len(groups))
-        nrows = -(-len(groups) // ncols)
-        fig, grid_axes, legend_ax = _grid(nrows, ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
-                                          sharey_all=True)
-        flat = [ax for row in grid_axes for ax in row]
-        for ax in flat[len(groups):]:
-            ax.set_visible(False)
+        fig, flat, legend_ax = _wrapped(len(groups), ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
+                                        sharey_all=True)
         cells = [(ax, problems[0], members) for ax, (_, members) in zip(flat, groups)]
     elif by_family:
         nrows, ncols = len(problems), len(groups)
@@ -190,11 +197,7 @@ def convergence_figure(curves, budget=None, ncols=4, config=None, max_lines=MAX_
                  for r, problem in enumerate(problems) for c, (_, members) in enumerate(groups)]
     else:
         ncols = max(1, min(ncols, len(problems)))
-        nrows = -(-len(problems) // ncols)
-        fig, grid_axes, legend_ax = _grid(nrows, ncols, _width(ncols), 1.9, legend_h)
-        flat = [ax for row in grid_axes for ax in row]
-        for ax in flat[len(problems):]:
-            ax.set_visible(False)
+        fig, flat, legend_ax = _wrapped(len(problems), ncols, _width(ncols), 1.9, legend_h)
         cells = [(ax, problem, tuners) for ax, problem in zip(flat, problems)]
     budgets = curves.groupby("problem")["experiments"].max()
     for ax, problem, members in cells:
@@ -276,12 +279,8 @@ def ecdf_figure(data, scopes=None, config=None, max_lines=MAX_LINES):
     one = by_family and len(scopes) == 1  # one scope: a panel per family
     if one:
         ncols = min(3, len(groups))
-        nrows = -(-len(groups) // ncols)
-        fig, grid_axes, legend_ax = _grid(nrows, ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
-                                          sharey_all=True)
-        flat = [ax for row in grid_axes for ax in row]
-        for ax in flat[len(groups):]:
-            ax.set_visible(False)
+        fig, flat, legend_ax = _wrapped(len(groups), ncols, plotting.DOUBLE_COLUMN, 1.75, legend_h,
+                                        sharey_all=True)
         cells = [(ax, scopes[0], members) for ax, (_, members) in zip(flat, groups)]
     elif by_family:
         nrows, ncols = len(groups), len(scopes)
@@ -291,12 +290,8 @@ def ecdf_figure(data, scopes=None, config=None, max_lines=MAX_LINES):
                  for r, (_, members) in enumerate(groups) for c, scope in enumerate(scopes)]
     else:
         ncols = min(3, len(scopes))
-        nrows = -(-len(scopes) // ncols)
-        fig, grid_axes, legend_ax = _grid(nrows, ncols, _width(ncols), 2.2, legend_h,
-                                          sharey_all=True)
-        flat = [ax for row in grid_axes for ax in row]
-        for ax in flat[len(scopes):]:
-            ax.set_visible(False)
+        fig, flat, legend_ax = _wrapped(len(scopes), ncols, _width(ncols), 2.2, legend_h,
+                                        sharey_all=True)
         cells = [(ax, scope, tuners) for ax, scope in zip(flat, scopes)]
     for ax, scope, members in cells:
         g = data[data["scope"] == scope]

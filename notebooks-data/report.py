@@ -1070,16 +1070,25 @@ def markdown_body(page, name):
     return Markdown(page).render(text, name)
 
 
-def compare_sections(page, manifest):
-    out = [markdown_body(page, "SUMMARY.md")]
+def markdown_study_sections(page, manifest, markdown, setup_title, say_other=False):
+    """A study written up in Markdown: its text (figures placed where it names them), the
+    figures it does not name (under "Other figures" when say_other and the text placed some),
+    the set-up (the manifest's settings and config.toml) and the versions."""
+    out = [markdown_body(page, markdown)]
     if page.unplaced():
-        out.append(page.section("Figures", lambda: "\n".join(page.remaining_figures())))
+        title = "Other figures" if say_other and page.placed else "Figures"
+        out.append(page.section(title, lambda: "\n".join(page.remaining_figures())))
     setup = []
     if manifest is not None:
         setup.append(manifest_settings(manifest))
     setup.append(config_section(page, "config.toml"))
-    out.append(page.section("Set-up", "\n".join(setup)))
+    out.append(page.section(setup_title, "\n".join(setup)))
     out.append(page.section("Versions", versions_html(manifest)))
+    return out
+
+
+def compare_sections(page, manifest):
+    out = markdown_study_sections(page, manifest, "SUMMARY.md", "Set-up")
     runs = []
     if isinstance(manifest, dict) and isinstance(manifest.get("instances"), list):
         rows = [i for i in manifest["instances"] if isinstance(i, dict)]
@@ -1108,17 +1117,7 @@ def compare_sections(page, manifest):
 
 
 def reproduce_sections(page, manifest):
-    out = [markdown_body(page, "REPORT.md")]
-    if page.unplaced():
-        out.append(page.section("Other figures" if page.placed else "Figures",
-                                lambda: "\n".join(page.remaining_figures())))
-    setup = []
-    if manifest is not None:
-        setup.append(manifest_settings(manifest))
-    setup.append(config_section(page, "config.toml"))
-    out.append(page.section("Configuration", "\n".join(setup)))
-    out.append(page.section("Versions", versions_html(manifest)))
-    return out
+    return markdown_study_sections(page, manifest, "REPORT.md", "Configuration", say_other=True)
 
 
 def sweep_sections(page, manifest):
