@@ -4,8 +4,9 @@
     /usr/bin/python3 -I notebooks-data/report.py FOLDER
 
 FOLDER is the output folder of `tunebench compare` (SUMMARY.md), `tunebench reproduce`
-(REPORT.md) or `tunebench sweep` (study_runs.csv and runs/, merged or not). The page holds every
-table and paragraph of SUMMARY.md / REPORT.md (or, for a sweep, its merged runs.csv and
+(REPORT.md), `tunebench compare-controllers` (COMPARISON.md) or `tunebench sweep`
+(study_runs.csv and runs/, merged or not). The page holds every table and paragraph of
+SUMMARY.md / REPORT.md / COMPARISON.md (or, for a sweep, its merged runs.csv and
 *_summary.csv), every figure inline as SVG (the PNG as a data: URI when a figure has no usable
 SVG) with its caption, the set-up (config.toml, the seeds, the manifest's settings), the versions
 (manifest.json: tunebench, the build and its dependencies), the run ids and the folder's files,
@@ -685,7 +686,8 @@ def png_width_px(data):
 
 # ------------------------------------------------------------------------------------ page
 
-KIND_TITLES = {"compare": "Tuner comparison", "reproduce": "Paper reproduction", "sweep": "Sweep"}
+KIND_TITLES = {"compare": "Tuner comparison", "reproduce": "Paper reproduction", "sweep": "Sweep",
+               "controllers": "Controller comparison"}
 
 
 class Page:
@@ -1058,6 +1060,8 @@ def detect(folder):
         return "reproduce"
     if "SUMMARY.md" in names:
         return "compare"
+    if "COMPARISON.md" in names:
+        return "controllers"
     if "study_runs.csv" in names or ("runs.csv" in names and folder.is_dir("runs")):
         return "sweep"
     return None
@@ -1118,6 +1122,10 @@ def compare_sections(page, manifest):
 
 def reproduce_sections(page, manifest):
     return markdown_study_sections(page, manifest, "REPORT.md", "Configuration", say_other=True)
+
+
+def controllers_sections(page, manifest):
+    return markdown_study_sections(page, manifest, "COMPARISON.md", "Configuration")
 
 
 def sweep_sections(page, manifest):
@@ -1330,7 +1338,7 @@ def render(folder, kind):
             folder.note("manifest.json", "not a JSON object")
             manifest = None
     sections = {"compare": compare_sections, "reproduce": reproduce_sections,
-                "sweep": sweep_sections}[kind](page, manifest)
+                "controllers": controllers_sections, "sweep": sweep_sections}[kind](page, manifest)
     name = os.path.basename(os.path.abspath(folder.path))
     if kind == "sweep":
         name = getattr(page, "study_name", None) or name
@@ -1445,7 +1453,8 @@ def main(argv):
     kind = detect(folder)
     if kind is None:
         print(f"report.py: {path} is not a study folder report.py knows: expected SUMMARY.md "
-              f"(tunebench compare), REPORT.md (tunebench reproduce) or study_runs.csv and runs/ "
+              f"(tunebench compare), REPORT.md (tunebench reproduce), COMPARISON.md (tunebench "
+              f"compare-controllers) or study_runs.csv and runs/ "
               f"(tunebench sweep)", file=sys.stderr)
         return 2
     text = render(folder, kind)

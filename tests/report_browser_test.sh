@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# report.html (notebooks-data/report.py) of a compare, a reproduction and a sweep, opened in
+# report.html (notebooks-data/report.py) of a compare, a reproduction, a controller comparison and a sweep, opened in
 # headless Chromium.
 #
 #   bash tests/report_browser_test.sh TUNEBENCH ARTEFACT_DIR
 #
-# Makes a small compare (two problems), a reproduction and a tiny sweep in a temporary folder,
+# Makes a small compare (two problems), a reproduction, a compare-controllers and a tiny sweep in a temporary folder,
 # runs /usr/bin/python3 -I notebooks-data/report.py on each, and checks every report.html:
 #   - statically: no resource outside the page (no <link>, <iframe>, <object>, <embed>, no src
 #     or href other than an <a> link, '#id' or a data:image/ URI, no url() or @import to
@@ -13,7 +13,7 @@
 #     message or uncaught error (the page's own error flag is not set either), no network
 #     request from the page, and in the rendered DOM one <figure> per figure of the folder (each
 #     stem with a .svg, .png or .pdf), an inline <svg> for every .svg file, one <table class=md>
-#     per Markdown table of SUMMARY.md / REPORT.md (a sweep: its runs.csv and *_summary.csv as
+#     per Markdown table of SUMMARY.md / REPORT.md / COMPARISON.md (a sweep: its runs.csv and *_summary.csv as
 #     tables and a row per run of study_runs.csv);
 #   - a screenshot of each page (1280 × 2400) is kept as ARTEFACT_DIR/<kind>.png.
 # Also: report.py refuses a symbolic link planted at report.html (pointing at a file or at
@@ -212,7 +212,7 @@ def dom(dom_path, folder, kind):
     tables = [a for t, a, _ in d.tags if t == "table"]
     md = [a for a in tables if "md" in (a.get("class") or "").split()]
     want = 0
-    for name in ("SUMMARY.md", "REPORT.md"):
+    for name in ("SUMMARY.md", "REPORT.md", "COMPARISON.md"):
         if name in names:
             with open(os.path.join(folder, name), encoding="utf-8") as f:
                 want += markdown_tables(f.read())
@@ -363,6 +363,13 @@ step "tunebench reproduce (a 12-point landscape grid; the figures take most of t
 "$TUNEBENCH" reproduce --out "$T/reproduce" --truth-dir "$T/truth" --grid 12 \
     > "$T/reproduce.log" 2>&1 || { tail -20 "$T/reproduce.log"; die "tunebench reproduce failed"; }
 check_report reproduce "$T/reproduce"
+
+step "tunebench compare-controllers (Figs. 7–9 at given gains; it writes its report.html itself)"
+"$TUNEBENCH" compare-controllers --kp 40.32 --kd 1.2 --out "$T/controllers" \
+    > "$T/controllers.log" 2>&1 || { tail -20 "$T/controllers.log"; die "tunebench compare-controllers failed"; }
+grep -q "^report: .*controllers/report.html" "$T/controllers.log" ||
+    fail "compare-controllers did not name its report.html"
+check_report controllers "$T/controllers"
 
 # ------------------------------------------------------------------------------ negative controls
 # The checks must catch what they look for: a script error and an external resource.

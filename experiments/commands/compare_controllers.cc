@@ -93,7 +93,12 @@ int RunComparison(const CompareFlags& flags) {
   }
   // The plotting script has said what it drew; only a failure to draw is repeated here.
   if (figures != "drawn" && flags.figures) std::cout << "  figures " << figures << "\n";
-  std::cout << "  report: " << (out / "COMPARISON.md").string() << "\n";
+  std::cout << "  COMPARISON.md: " << (out / "COMPARISON.md").string() << "\n";
+  // Last, so the page holds every file above; the script prints "report: <path>".
+  if (flags.figures) {
+    const std::string html = WriteHtmlReport(out.string());
+    if (html != "written") std::cout << "  report.html: " << html << "\n";
+  }
   return kExitOk;
 }
 
