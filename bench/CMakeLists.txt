@@ -8,6 +8,6 @@
 find_package(benchmark REQUIRED)
 
 add_executable(tunebench_bench experiment_benchmark.cc bo_benchmark.cc grading_benchmark.cc
-               kdl_benchmark.cc external_benchmark.cc)
+               kdl_benchmark.cc external_benchmark.cc checks_benchmark.cc)
 target_link_libraries(tunebench_bench PRIVATE tunebench_experiments tunebench_lib tunebench_tuners
                       tunebench_warnings benchmark::benchmark benchmark::benchmark_main)
