@@ -15,4 +15,6 @@ TUNEBENCH_BUILD_DIR="$BUILD_DIR" TUNEBENCH_CONFIGURE_ARGS="-DTUNEBENCH_SANITIZE=
   scripts/bootstrap.sh
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:strict_string_checks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+# The Python module is instrumented too; tests that import it in /usr/bin/python3 preload these.
+export TUNEBENCH_SANITIZER_PRELOAD="$(g++ -print-file-name=libasan.so) $(g++ -print-file-name=libubsan.so)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "${TUNEBENCH_JOBS:-$(nproc)}" "$@"

@@ -9,6 +9,13 @@ MODULE_DIR="$2"
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PY=/usr/bin/python3
 [ -x "$PY" ] || PY=python3
+# Under scripts/sanitize.sh the module is built with AddressSanitizer: an uninstrumented Python
+# can load it only with the sanitizer runtimes preloaded (and Python's own allocations are not
+# leak-checked).
+if [ -n "${TUNEBENCH_SANITIZER_PRELOAD:-}" ]; then
+  export LD_PRELOAD="$TUNEBENCH_SANITIZER_PRELOAD"
+  export ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0"
+fi
 if ! ls "$MODULE_DIR"/tunebench*.so > /dev/null 2>&1; then echo "SKIPPED: no module in $MODULE_DIR"; exit 77; fi
 if ! "$PY" -c "import numpy, scipy, optuna" 2> /dev/null; then echo "SKIPPED: numpy/scipy/optuna missing"; exit 77; fi
 WORK="$(mktemp -d)"
