@@ -30,6 +30,8 @@ import sys
 import plotting  # first: it selects the backend and the style
 
 import matplotlib.colors as mcolors  # noqa: E402
+import matplotlib.lines as mlines  # noqa: E402
+import matplotlib.patches as mpatches  # noqa: E402
 import matplotlib.patheffects as patheffects  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -407,12 +409,22 @@ def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star
     cbar.ax.yaxis.set_minor_formatter(plotting.ticker.NullFormatter())
     j_ref = J_star if J_star is not None and np.isfinite(J_star) and J_star > 0 else jmin
     levels = [f * j_ref for f in CONTOUR_FACTORS if jmin < f * j_ref < np.nanmax(values)]
+    contour_handles = []
     if levels and len(x) > 1 and len(y) > 1:
-        cs = ax.contour(x, y, np.where(finite, J, np.nan), levels=levels, colors="white",
-                        linewidths=0.6, alpha=0.85)
-        ax.clabel(cs, fmt={lv: f"{f:g}×J*" for lv, f in zip(levels, [
-            f for f in CONTOUR_FACTORS if jmin < f * j_ref < np.nanmax(values)])},
-            fontsize=5.5, inline=True)
+        # Told apart by line style and named in the legend: inline labels overprint where the
+        # contours crowd (a steep wall, a coarse grid).
+        factors = [f for f in CONTOUR_FACTORS if jmin < f * j_ref < np.nanmax(values)]
+        dashes = ["solid", "dashed", "dotted", "dashdot"]
+        ax.contour(x, y, np.where(finite, J, np.nan), levels=levels, colors="white",
+                   linewidths=0.7, alpha=0.9, linestyles=dashes[:len(levels)])
+        contour_handles = [mlines.Line2D([], [], color="0.35", lw=0.7, ls=d,
+                                                  label=f"J = {f:g} × J*")
+                           for f, d in zip(factors, dashes)]
+    if not finite.all():
+        # Grid points whose experiment diverged (J = ∞) or has no value: grey, not blank.
+        ax.pcolormesh(x, y, np.where(finite, np.nan, 1.0), shading="auto", cmap=mcolors.ListedColormap(["0.82"]),
+                      rasterized=True)
+        contour_handles.append(mpatches.Patch(color="0.82", label="diverged (J = ∞)"))
     halo = [patheffects.withStroke(linewidth=2.6, foreground="white")]
     preferred = [(label, style.get("color", plotting.tuner_colour(label))) for label, style, _ in paths]
     if ends is not None:
@@ -444,7 +456,11 @@ def landscape_figure(land, rho_star=None, J_star=None, paths=(), ends=None, star
     ax.set_ylim(y.min(), y.max())
     ax.set_xlabel(plotting.gain_label(gx, units=units))
     ax.set_ylabel(plotting.gain_label(gy, units=units))
-    plotting.legend_outside(ax, where="below", ncol=2)
+    handles, labels = ax.get_legend_handles_labels()
+    handles += contour_handles
+    labels += [h.get_label() for h in contour_handles]
+    plotting.legend_outside(ax, where="below", ncol=2 if len(handles) < 5 else 3,
+                            handles=handles, labels=labels)
     return fig
 
 
@@ -516,7 +532,7 @@ CAPTIONS = {
             "dimension. With more than 8 tuners, one row per tuner family, the other tuners in "
             "grey.",
     "landscape": "J over the two-gain box on a log colour scale clipped at its 90th percentile "
-                 "(white contours at 1.1, 2 and 5 × J*), the optimum ρ* and each tuner's path or "
+                 "(white contours at 1.1, 2 and 5 × J*, named in the legend; grey: diverged), the optimum ρ* and each tuner's path or "
                  "start → recommendation segments.",
 }
 

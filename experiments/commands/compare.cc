@@ -11,6 +11,7 @@
 #include "experiments/commands/commands.h"
 #include "experiments/commands/flags.h"
 #include "experiments/io/atomic_file.h"
+#include "experiments/io/csv.h"
 #include "experiments/io/figures.h"
 #include "experiments/io/manifest.h"
 #include "experiments/studies/compare_tuners.h"
@@ -369,7 +370,7 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-figures", *figures, "write the CSV only");
   cmd->callback([=] {
     const Config config = config_path->empty() ? Config{} : LoadConfig(*config_path);
-    CheckOutputDir(*out, {"landscape.csv", "landscape.json", "config.toml"});
+    CheckOutputDir(*out, {"landscape.csv", "landscape.json", "config.toml", "gains.csv"});
     const StudySetup setup = BuildSetup(config);
     const Landscape land = ComputeLandscape(*setup.clean_runner, setup.lambda.value,
                                             setup.gains.box, *points, ResolveThreads(*threads, "landscape"),
@@ -384,6 +385,13 @@ void RegisterLandscapeCommand(CLI::App& app, int* exit_code) {
     result["points"] = *points;
     result["experiments"] = land.experiments;
     WriteFileAtomically(dir / "config.toml", ToToml(config));
+    // The gains' units, as the controller declares them, for the figure's axes.
+    std::string gains = "name,unit\n";
+    for (std::size_t i = 0; i < setup.gains.names.size(); ++i) {
+      gains += CsvField(setup.gains.names[i]) + "," +
+               CsvField(i < setup.gains.units.size() ? setup.gains.units[i] : "") + "\n";
+    }
+    WriteFileAtomically(dir / "gains.csv", gains);
     result["figures"] = *figures ? DrawFigures("plot_compare.py", dir.string()) : "not drawn";
     result["finished"] = UtcNow();
     WriteFileAtomically(dir / "landscape.json", result.dump(2) + "\n");
