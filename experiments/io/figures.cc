@@ -208,14 +208,27 @@ const std::string& PlottingPython() {
   return python;
 }
 
-std::string RunPlottingScript(const std::string& script_path, const std::string& folder,
-                              const std::string& figure_cache) {
+namespace {
+
+// How a script's outcome is worded: figures are "drawn" by "the plotting script", the page is
+// "written" by "report.py".
+struct ScriptWords {
+  const char* done;     // "drawn"
+  const char* not_done; // "not drawn"
+  const char* who;      // "the plotting script"
+};
+constexpr ScriptWords kFigureWords{"drawn", "not drawn", "the plotting script"};
+constexpr ScriptWords kReportWords{"written", "not written", "report.py"};
+
+std::string RunScript(const std::string& script_path, const std::string& folder,
+                      const std::string& figure_cache, const ScriptWords& words) {
   std::error_code ec;
   const fs::path script = fs::absolute(script_path, ec).lexically_normal();
   const std::string out = fs::absolute(folder, ec).lexically_normal().string();
   const std::string& python = PlottingPython();
   if (python.empty()) {
-    return "not drawn: matplotlib/pandas are missing — install them with `apt-get install "
+    return std::string(words.not_done) +
+           ": matplotlib/pandas are missing — install them with `apt-get install "
            "python3-matplotlib python3-pandas`, then run `" +
            ShellQuote({"python3", script.string(), out}) + "`";
   }
@@ -230,34 +243,38 @@ std::string RunPlottingScript(const std::string& script_path, const std::string&
   }
   const ProgramStatus status =
       RunProgram(command, /*quiet=*/false, environment, script.parent_path().string());
-  if (status.ok()) return "drawn";
-  return "not drawn: the plotting script failed (" + status.Describe() + "): rerun `" +
+  if (status.ok()) return words.done;
+  return std::string(words.not_done) + ": " + words.who + " failed (" + status.Describe() + "): rerun `" +
          ShellQuote(command) + "`";
 }
 
-std::string DrawFigures(const std::string& script, const std::string& folder,
-                        const std::string& figure_cache) {
-  // Only the scripts of this installation (or of the source tree it was built from): never the
-  // working folder's, which may be a downloaded results folder.
+// Finds `script` among the installation's scripts (never the working folder's, which may be a
+// downloaded results folder) and runs it.
+std::string FindAndRunScript(const std::string& script, const std::string& folder,
+                             const std::string& figure_cache, const ScriptWords& words) {
   const std::string path = FindPlottingScript(script);
   if (path.empty()) {
     std::string where;
     for (const std::string& f : PlottingScriptFolders()) where += (where.empty() ? "" : " nor ") + f;
-    return "not drawn: " + script + " not found in " + where;
+    return std::string(words.not_done) + ": " + script + " not found in " + where;
   }
-  return RunPlottingScript(path, folder, figure_cache);
+  return RunScript(path, folder, figure_cache, words);
+}
+
+}  // namespace
+
+std::string RunPlottingScript(const std::string& script_path, const std::string& folder,
+                              const std::string& figure_cache) {
+  return RunScript(script_path, folder, figure_cache, kFigureWords);
+}
+
+std::string DrawFigures(const std::string& script, const std::string& folder,
+                        const std::string& figure_cache) {
+  return FindAndRunScript(script, folder, figure_cache, kFigureWords);
 }
 
 std::string WriteHtmlReport(const std::string& folder) {
-  const std::string drawn = DrawFigures("report.py", folder);
-  if (drawn == "drawn") return "written";
-  // DrawFigures' reasons, said of a page rather than of figures.
-  constexpr std::string_view kNotDrawn = "not drawn";
-  std::string why = drawn;
-  if (why.rfind(kNotDrawn, 0) == 0) why.replace(0, kNotDrawn.size(), "not written");
-  const std::size_t script = why.find("the plotting script");
-  if (script != std::string::npos) why.replace(script, 19, "report.py");
-  return why;
+  return FindAndRunScript("report.py", folder, "", kReportWords);
 }
 
 }  // namespace tunebench

@@ -228,17 +228,13 @@ void RunJobs(const JobList& list, const CompareOptions& options, CompareResult* 
                             static_cast<std::size_t>(result->threads));
   const ProgressCallback progress = ReportProgress("runs", static_cast<int>(mine.size()));
   std::atomic<int> finished{0};
-  std::mutex print;
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t m) {
     const std::size_t i = mine[m];
     const Job& job = list.jobs[i];
     result->runs[i] = RunOne(result->instances[job.instance], job.instance, job.tuner,
                              list.starts[job.instance][static_cast<std::size_t>(job.r)]);
     const int n = ++finished;
-    if (progress) {
-      std::lock_guard<std::mutex> lock(print);
-      progress(n, static_cast<int>(mine.size()));
-    }
+    if (progress) progress(n, static_cast<int>(mine.size()));  // thread-safe (io/progress.h)
   });
 }
 
